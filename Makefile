@@ -1,0 +1,103 @@
+# gustcue build. Honours CC, CFLAGS, CPPFLAGS, LDFLAGS (appended to, never replaced), DESTDIR, PREFIX,
+# SYSCONFDIR, LIBDIR and -j. Targets: all check check-asan bench demo install clean deps.
+
+CC         ?= cc
+CFLAGS     ?= -O2 -g
+PREFIX     ?= /usr/local
+SYSCONFDIR ?= $(PREFIX)/etc
+LIBDIR     ?= $(PREFIX)/lib
+BINDIR     ?= $(PREFIX)/bin
+INCLUDEDIR ?= $(PREFIX)/include
+INSTALL    ?= install
+PKG_CONFIG ?= pkg-config
+PYTHON     ?= python3
+
+# BUILD is the output tree; SAN=1 builds everything with AddressSanitizer and UBSan (check-asan).
+BUILD ?= build
+SAN   ?= 0
+
+VERSION := 0.1.0
+
+GC_WARN     := -std=c11 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmissing-prototypes
+GC_CPPFLAGS := -Iinclude -Isrc -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE -DGC_VERSION=\"$(VERSION)\" \
+               -DGC_SYSCONFDIR=\"$(SYSCONFDIR)\"
+GC_CFLAGS   := $(GC_WARN) -fPIC -fvisibility=hidden
+ifeq ($(SAN),1)
+GC_CFLAGS   += -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+GC_LDFLAGS  := -fsanitize=address,undefined
+endif
+
+INIH_CFLAGS   := $(shell $(PKG_CONFIG) --cflags inih 2>/dev/null)
+INIH_LIBS     := $(shell $(PKG_CONFIG) --libs inih 2>/dev/null || echo -linih)
+CMOCKA_CFLAGS := $(shell $(PKG_CONFIG) --cflags cmocka 2>/dev/null)
+CMOCKA_LIBS   := $(shell $(PKG_CONFIG) --libs cmocka 2>/dev/null || echo -lcmocka)
+
+LIB_SRC   := $(sort $(wildcard src/*.c))
+LIB_OBJ   := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
+LIB_LIBS  := $(INIH_LIBS) -lm
+HOST_SRC  := $(sort $(wildcard host/*.c))
+TEST_SRC  := $(sort $(wildcard tests/test_*.c))
+TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
+BENCH_SRC := $(sort $(wildcard bench/bench_*.c))
+BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
+
+PLUGIN := $(BUILD)/gustcue.so
+HOST   := $(BUILD)/gustcue-host
+
+.PHONY: all check check-asan bench demo install uninstall clean deps
+all: $(PLUGIN) $(HOST)
+
+$(BUILD)/obj/%.o: src/%.c $(wildcard src/*.h) include/gustcue/gustcue.h
+	@mkdir -p $(@D)
+	$(CC) $(GC_CPPFLAGS) $(INIH_CFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) -c -o $@ $<
+
+# The plugin: no SONAME (it is dlopen()ed, not linked against); only gustcue_plugin_api is exported.
+$(PLUGIN): $(LIB_OBJ) src/gustcue.map
+	$(CC) -shared -Wl,--version-script=src/gustcue.map -Wl,-z,defs -Wl,-z,now $(GC_LDFLAGS) $(LDFLAGS) \
+	    -o $@ $(LIB_OBJ) $(LIB_LIBS)
+
+$(HOST): $(HOST_SRC) include/gustcue/gustcue.h
+	@mkdir -p $(@D)
+	$(CC) $(GC_CPPFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) -o $@ $(HOST_SRC) -ldl -lm
+
+# Unit tests link the library objects statically, so internal modules can be tested directly.
+$(BUILD)/tests/%: tests/%.c $(LIB_OBJ) $(wildcard tests/*.h)
+	@mkdir -p $(@D)
+	$(CC) $(GC_CPPFLAGS) $(CMOCKA_CFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) \
+	    -o $@ $< $(LIB_OBJ) $(CMOCKA_LIBS) $(LIB_LIBS) -ldl
+
+$(BUILD)/bench/%: bench/%.c include/gustcue/gustcue.h
+	@mkdir -p $(@D)
+	$(CC) $(GC_CPPFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) -o $@ $< -ldl -lm
+
+check: $(PLUGIN) $(HOST) $(TEST_BIN)
+	@BUILD=$(BUILD) PYTHON=$(PYTHON) sh tests/run-tests.sh $(TEST_BIN)
+
+check-asan:
+	$(MAKE) BUILD=build/asan SAN=1 check
+
+bench: $(PLUGIN) $(BENCH_BIN)
+	@for b in $(BENCH_BIN); do $$b $(PLUGIN) plugin.conf || exit 1; done
+
+# The demo flight: level flight through host-side turbulence with a pilot pull-up in the middle,
+# once with augmentation and once without; prints what the platform did.
+demo: $(PLUGIN) $(HOST)
+	@sh tools/demo.sh $(BUILD)
+
+install: $(PLUGIN) $(HOST)
+	$(INSTALL) -d $(DESTDIR)$(LIBDIR)/gustcue $(DESTDIR)$(BINDIR) $(DESTDIR)$(SYSCONFDIR)/gustcue \
+	    $(DESTDIR)$(INCLUDEDIR)/gustcue
+	$(INSTALL) -m 0644 $(PLUGIN) $(DESTDIR)$(LIBDIR)/gustcue/gustcue.so
+	$(INSTALL) -m 0755 $(HOST) $(DESTDIR)$(BINDIR)/gustcue-host
+	$(INSTALL) -m 0644 plugin.conf $(DESTDIR)$(SYSCONFDIR)/gustcue/plugin.conf
+	$(INSTALL) -m 0644 include/gustcue/gustcue.h $(DESTDIR)$(INCLUDEDIR)/gustcue/gustcue.h
+
+uninstall:
+	rm -f $(DESTDIR)$(LIBDIR)/gustcue/gustcue.so $(DESTDIR)$(BINDIR)/gustcue-host \
+	    $(DESTDIR)$(SYSCONFDIR)/gustcue/plugin.conf $(DESTDIR)$(INCLUDEDIR)/gustcue/gustcue.h
+
+deps:
+	sh tools/install-deps
+
+clean:
+	rm -rf build

@@ -1,0 +1,173 @@
+/*
+ * gustcue - turbulence motion augmentation for hexapod flight-simulator motion bases.
+ *
+ * This is the whole contract between a simulator host and the plugin. The plugin is a shared library
+ * (gustcue.so) that exports exactly one symbol, gustcue_plugin_api(). A host dlopen()s the library,
+ * calls gustcue_plugin_api(), checks abi_version, then calls create() once, frame() once per host
+ * frame, and destroy() once. Nothing else is exported; the layout of every struct below is fixed for
+ * GUSTCUE_ABI_VERSION 1 (doubles unless stated, fields in this order, natural C alignment), so a host
+ * in C, Python ctypes or any FFI can rely on it.
+ *
+ * ---------------------------------------------------------------------------------------------------
+ * Axes and signs (all frames right-handed)
+ *   F_B  aircraft body axes: x forward, y right, z down.
+ *   F_I  inertial axes: north, east, down (NED). The simulator's base frame is used as its F_I.
+ *   F_S  simulator (platform) axes: same orientation as F_B when the platform is level and neutral;
+ *        origin at the centroid of the six upper joints.
+ *   Euler angles phi, theta, psi are 3-2-1 (yaw, then pitch, then roll); L_IB = Rz(psi) Ry(theta) Rx(phi)
+ *   maps body to inertial components.
+ *   Specific force f = a - g. In steady level flight f_pilot_B = (0, 0, -9.80665) m/s^2.
+ *   Gusts are the velocity of the air in F_B: a downdraft has w_G > 0. Gust rates follow the rigid-body
+ *   convention p_G = +dw/dy, q_G = -dw/dx, r_G = +dv/dx. With this convention the augmentation transfer
+ *   function a_z/w_G is +65/(s+10)^2 (the paper prints -65/(s+10)^2 for its opposite gust sign).
+ *
+ * ---------------------------------------------------------------------------------------------------
+ * What frame() does (the paper's Fig. 4 and 5, CW2 classical washout plus motion augmentation)
+ *   primary:      f_pilot_B --SCALE 1 (on the deviation from 1 g)--> L_IS --(+ g_I)--> HP FILT 1 --> 1/s^2 --> S_I1
+ *                 omega_B --SCALE 1--> Euler-rate transform --> rotational HP --> 1/s --> beta_HP
+ *                 scaled f_x, f_y --> tilt low-pass --> asin(./g) --> rate limit --> beta_tilt
+ *   augmentation: w_G (T2) --> K/(s+a)^2 --> SCALE 2 --> a_aug_I --> HP FILT 2 --> 1/s^2 --> S_I2
+ *   total:        S_I = S_I1 + S_I2, beta_S = beta_HP + beta_tilt --> hexapod inverse kinematics -->
+ *                 actuator-space limiter (leg length, speed, acceleration) --> leg_m.
+ *   SCALE 1 acts on f_pilot_B - (0, 0, -g), so the 1 g that g_I adds back cancels exactly and steady
+ *   level flight leaves the platform at its neutral pose whatever the scale factors and filter orders.
+ *   A sustained change df of specific force on an axis with a second-order high-pass (wb = 0) leaves a
+ *   steady position offset of scale * df / wn^2; with a first-order break wb > 0 the offset is zero.
+ *   The augmentation channel is heave only (as in the paper): a_aug_I[0] = a_aug_I[1] = 0.
+ *   S_I1 never depends on T2: the primary channel uses its own attitude in L_IS, not the limited one.
+ *
+ * Rates and sub-steps: the chain runs at [motion] rate_hz. frame() advances it by the host's dt_s in
+ * whole motion steps (the fractional remainder carries to the next frame), holding the latest input
+ * between host frames; with dt_s == 1/rate_hz it is exactly one step. A host frame may advance at most
+ * GUSTCUE_MAX_CATCHUP_S of motion time; any more is dropped and GUSTCUE_FAULT_OVERRUN is set.
+ *
+ * Input validation: a frame with a NULL pointer returns GUSTCUE_ERR_ARG. A frame with any non-finite
+ * value, or a value outside the plausibility bounds below, returns GUSTCUE_ERR_INPUT, sets
+ * GUSTCUE_FAULT_INPUT and is otherwise ignored: no filter state is touched and the last valid command
+ * is held (the actuator limiter keeps the legs within their speed and acceleration limits).
+ *   |dt_s| in [0, 3600] s (negative is rejected), |f_pilot_B_i| <= 200 m/s^2, |omega_B_i| <= 10 rad/s,
+ *   |euler_i| <= 1000 rad, |pos_I_i| <= 1e8 m, |vel_I_i| <= 1e4 m/s, tas_mps in [0, 2000] m/s,
+ *   |host_gust_B[0..2]| <= 200 m/s, |host_gust_B[3..5]| <= 10 rad/s.
+ *
+ * Flags: PAUSED holds the platform (the motion chain does not advance; the legs come to rest within
+ * their limits). RESET zeroes every filter state (after an aircraft reload or reposition), so the command
+ * returns to neutral at once and the limiter brings the legs there at bounded speed and acceleration.
+ * ON_GROUND sets the augmentation input to zero (turbulence does not act on a landed aircraft); the
+ * primary channel is unaffected.
+ *
+ * Limiting (the actuator-space strategy): each leg is limited on its own, in actuator space, to
+ * [leg_min_m, leg_max_m], |speed| <= leg_speed_max_mps and |accel| <= leg_accel_max_mps2, braking ahead
+ * of the length limits so that the acceleration limit still holds when a leg reaches a stop. A leg that
+ * saturates does not scale the other five down: they keep following their unlimited commands exactly.
+ * The filters upstream are never clamped, so there is no integrator windup: when the command comes back
+ * inside the limits the legs follow it again. When any leg is limited, the commanded pose (S_I, beta_S)
+ * is the forward kinematics of the limited legs; leg_m is always the inverse kinematics of (S_I, beta_S).
+ *
+ * Threading: create/destroy are not real-time. frame() allocates nothing, takes no lock, does no I/O.
+ * One plugin instance must not be used from two threads at once; separate instances are independent.
+ */
+#ifndef GUSTCUE_GUSTCUE_H
+#define GUSTCUE_GUSTCUE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define GUSTCUE_ABI_VERSION 1u
+
+/* Standard gravity, m/s^2 (the 1 g of level flight). */
+#define GUSTCUE_G_MPS2 9.80665
+
+/* Most motion time one host frame may advance, s (longer host gaps are dropped, see OVERRUN). */
+#define GUSTCUE_MAX_CATCHUP_S 0.1
+
+/* gustcue_frame_in.flags */
+#define GUSTCUE_IN_PAUSED    1u
+#define GUSTCUE_IN_ON_GROUND 2u
+#define GUSTCUE_IN_RESET     4u
+
+/* gustcue_frame_out.state: the supervisor state. Without CAN the plugin is ACTIVE from create on and
+ * HOLD while the host is paused; the CAN states arrive with the actuator interface. */
+enum gustcue_state {
+    GUSTCUE_STATE_OFF        = 0, /* not commanding anything */
+    GUSTCUE_STATE_CONNECTING = 1, /* bringing the drives up */
+    GUSTCUE_STATE_ENGAGING   = 2, /* ramping from the park pose to neutral */
+    GUSTCUE_STATE_ACTIVE     = 3, /* following the motion chain */
+    GUSTCUE_STATE_HOLD       = 4, /* host paused: holding the platform */
+    GUSTCUE_STATE_PARKING    = 5, /* ramping down to the park pose */
+    GUSTCUE_STATE_PARKED     = 6, /* at the park pose, drives idle */
+    GUSTCUE_STATE_FAULT      = 7  /* a fault stopped the motion */
+};
+
+/* gustcue_frame_out.faults: bits describing the frame just processed (not latched). */
+#define GUSTCUE_FAULT_INPUT    (1u << 0) /* the frame's input was rejected; last valid command held */
+#define GUSTCUE_FAULT_OVERRUN  (1u << 1) /* dt_s exceeded GUSTCUE_MAX_CATCHUP_S; the excess was dropped */
+#define GUSTCUE_FAULT_LIMITED  (1u << 2) /* at least one leg was limited (length, speed or acceleration) */
+#define GUSTCUE_FAULT_FK       (1u << 3) /* forward kinematics did not converge; pose is approximate */
+#define GUSTCUE_FAULT_INTERNAL (1u << 4) /* a non-finite internal value was caught; the chain was reset */
+
+/* Return codes of frame(): 0 on success, negative on error. */
+#define GUSTCUE_OK          0
+#define GUSTCUE_ERR_ARG    (-1) /* NULL plugin, input or output pointer */
+#define GUSTCUE_ERR_INPUT  (-2) /* input non-finite or outside the plausibility bounds; frame ignored */
+
+typedef struct gustcue_plugin gustcue_plugin; /* opaque */
+
+typedef struct gustcue_frame_in {
+    double t_s, dt_s;          /* host time and time since the previous frame, s */
+    double f_pilot_B[3];       /* specific force at the pilot reference point, F_B, m/s^2 (level flight: 0,0,-g) */
+    double omega_B[3];         /* body rates p, q, r, rad/s */
+    double euler[3];           /* phi, theta, psi, rad */
+    double pos_I[3];           /* c.g. position, F_I (NED), m */
+    double vel_I[3];           /* c.g. inertial velocity, F_I, m/s */
+    double tas_mps;            /* true airspeed, m/s */
+    double host_gust_B[6];     /* u,v,w (m/s), p,q,r (rad/s) from the host, used when [turbulence] source = host */
+    uint32_t flags;            /* GUSTCUE_IN_PAUSED 1u, GUSTCUE_IN_ON_GROUND 2u, GUSTCUE_IN_RESET 4u */
+} gustcue_frame_in;
+
+typedef struct gustcue_frame_out {
+    double gust_B[6];          /* T1 for the host's flight equations; zeros unless source = plugin */
+    double a_aug_I[3];         /* augmentation acceleration a_G after SCALE 2, before HP FILT 2, F_I, m/s^2 */
+    double S_I1[3], S_I2[3], S_I[3]; /* primary, augmentation and total position command, F_I, m */
+    double beta_S[3];          /* commanded simulator attitude phi, theta, psi, rad */
+    double leg_m[6];           /* commanded leg lengths, m */
+    uint32_t state, faults;    /* enum gustcue_state and GUSTCUE_FAULT_* bits */
+} gustcue_frame_out;
+
+typedef struct gustcue_api {
+    uint32_t abi_version, reserved;
+    /* Reads the INI file conf_path and allocates everything. On any error returns NULL and writes a
+     * one-line message (file:line: [section] key: what is wrong) into err (err_len bytes, may be 0). */
+    gustcue_plugin *(*create)(const char *conf_path, char *err, size_t err_len);
+    /* One host frame: see above. Returns GUSTCUE_OK or a negative GUSTCUE_ERR_*; out is always filled
+     * when it is non-NULL. */
+    int  (*frame)(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame_out *out);
+    /* Frees the instance (NULL is allowed). */
+    void (*destroy)(gustcue_plugin *p);
+    /* The plugin's version, "MAJOR.MINOR.PATCH". */
+    const char *(*version)(void);
+} gustcue_api;
+
+/* The one exported symbol. Look it up with dlsym(handle, GUSTCUE_API_SYMBOL). */
+#define GUSTCUE_API_SYMBOL "gustcue_plugin_api"
+typedef const gustcue_api *(*gustcue_plugin_api_fn)(void);
+const gustcue_api *gustcue_plugin_api(void);
+
+/* A message for a frame() return code (header-only, not exported). */
+static inline const char *gustcue_strerror(int rc)
+{
+    switch (rc) {
+    case GUSTCUE_OK:        return "ok";
+    case GUSTCUE_ERR_ARG:   return "NULL plugin, input or output pointer";
+    case GUSTCUE_ERR_INPUT: return "input non-finite or outside the plausibility bounds; frame ignored";
+    default:                return "unknown gustcue error";
+    }
+}
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* GUSTCUE_GUSTCUE_H */
