@@ -1,0 +1,425 @@
+#include "gc_conf.h"
+
+#include <errno.h>
+#include <ini.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+
+#include "gc_err.h"
+
+#define MAXV 18 /* most numbers one key takes */
+
+typedef enum { K_NUM, K_BOOL, K_ENUM } key_kind;
+
+/* One key of plugin.conf. Numbers: exactly `count` of them, each in [lo, hi] (lo excluded when
+ * lo_open). HP keys (what != NULL and count 2 or 3 "wn zeta [wb]") get their own check. */
+typedef struct key_def {
+    const char *section, *name;
+    key_kind kind;
+    int count;
+    double lo, hi;
+    int lo_open;
+    const char *what;     /* what the numbers are, for messages; or the enum choices "a|b|c" */
+    int required;
+    double def[3];        /* default for keys with count <= 3 that are not required */
+} key_def;
+
+enum {
+    K_RATE, K_THREAD, K_SOURCE,
+    K_AUG_EN, K_AUG_MODEL, K_AUG_GAIN, K_AUG_POLE, K_AUG_SCALE, K_AUG_HPZ,
+    K_SX, K_SY, K_SZ, K_SP, K_SQ, K_SR, K_HPX, K_HPY, K_HPZ, K_HPP, K_HPQ, K_HPR, K_TILT_LP, K_TILT_RATE,
+    K_BASE, K_TOP, K_NEUTRAL, K_LMIN, K_LMAX, K_LSPEED, K_LACC, K_PILOT,
+    K_CAN_EN,
+    K_COUNT
+};
+
+#define HP3 "wn (rad/s), zeta (-), wb (rad/s; 0 = second order)"
+#define HP2 "wn (rad/s), zeta (-)"
+static const key_def KEYS[K_COUNT] = {
+    [K_RATE] = {"motion", "rate_hz", K_NUM, 1, 50, 5000, 0, "Hz", 0, {500}},
+    [K_THREAD] = {"motion", "thread", K_BOOL, 1, 0, 1, 0, "true|false", 0, {0}},
+    [K_SOURCE] = {"turbulence", "source", K_ENUM, 1, 0, 2, 0, "off|host|plugin", 0, {1}},
+    [K_AUG_EN] = {"augmentation", "enabled", K_BOOL, 1, 0, 1, 0, "true|false", 0, {1}},
+    [K_AUG_MODEL] = {"augmentation", "model", K_ENUM, 1, 0, 1, 0, "tf|full", 0, {0}},
+    [K_AUG_GAIN] = {"augmentation", "tf_gain", K_NUM, 1, -1000, 1000, 0, "1/s^3", 0, {65}},
+    [K_AUG_POLE] = {"augmentation", "tf_pole_radps", K_NUM, 1, 0, 1e9, 1, "rad/s", 0, {10}},
+    [K_AUG_SCALE] = {"augmentation", "scale", K_NUM, 1, 0, 2, 0, "-", 0, {0.5}},
+    [K_AUG_HPZ] = {"augmentation", "hp_z", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.2}},
+    [K_SX] = {"washout", "scale_x", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
+    [K_SY] = {"washout", "scale_y", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
+    [K_SZ] = {"washout", "scale_z", K_NUM, 1, 0, 2, 0, "-", 0, {0.5}},
+    [K_SP] = {"washout", "scale_p", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
+    [K_SQ] = {"washout", "scale_q", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
+    [K_SR] = {"washout", "scale_r", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
+    [K_HPX] = {"washout", "hp_x", K_NUM, 3, 0, 0, 0, HP3, 0, {0.8, 1.0, 0.0}},
+    [K_HPY] = {"washout", "hp_y", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.0}},
+    [K_HPZ] = {"washout", "hp_z", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.2}},
+    [K_HPP] = {"washout", "hp_p", K_NUM, 2, 0, 0, 0, HP2, 0, {1.0, 1.0}},
+    [K_HPQ] = {"washout", "hp_q", K_NUM, 2, 0, 0, 0, HP2, 0, {0.8, 1.0}},
+    [K_HPR] = {"washout", "hp_r", K_NUM, 2, 0, 0, 0, HP2, 0, {1.0, 1.0}},
+    [K_TILT_LP] = {"washout", "tilt_lp", K_NUM, 2, 0, 0, 0, HP2, 0, {2.0, 1.0}},
+    [K_TILT_RATE] = {"washout", "tilt_rate_limit_degps", K_NUM, 1, 0, 30, 1, "deg/s", 0, {3.0}},
+    [K_BASE] = {"platform", "base_joints_m", K_NUM, 18, -50, 50, 0, "x y z of six joints, m", 1, {0}},
+    [K_TOP] = {"platform", "top_joints_m", K_NUM, 18, -50, 50, 0, "x y z of six joints, m", 1, {0}},
+    [K_NEUTRAL] = {"platform", "neutral_height_m", K_NUM, 1, 0, 50, 1, "m", 1, {0}},
+    [K_LMIN] = {"platform", "leg_min_m", K_NUM, 1, 0, 50, 1, "m", 1, {0}},
+    [K_LMAX] = {"platform", "leg_max_m", K_NUM, 1, 0, 50, 1, "m", 1, {0}},
+    [K_LSPEED] = {"platform", "leg_speed_max_mps", K_NUM, 1, 0, 10, 1, "m/s", 1, {0}},
+    [K_LACC] = {"platform", "leg_accel_max_mps2", K_NUM, 1, 0, 500, 1, "m/s^2", 1, {0}},
+    [K_PILOT] = {"platform", "pilot_offset_m", K_NUM, 3, -10, 10, 0, "x y z in F_S, m", 1, {0}},
+    [K_CAN_EN] = {"can", "enabled", K_BOOL, 1, 0, 1, 0, "true|false", 0, {0}},
+};
+
+/* Parse state: raw values per key, with the line each key was given on. */
+typedef struct parse_state {
+    const char *path;
+    FILE *f;
+    int line;          /* line the reader returned last */
+    int line_cont;     /* that line starts with white space (an inih continuation line) */
+    int last_key;      /* key the handler saw last, or -1 */
+    double v[K_COUNT][MAXV];
+    int n[K_COUNT];
+    int key_line[K_COUNT]; /* 0 = not given */
+    char *err;
+    size_t err_len;
+    int failed;
+} parse_state;
+
+static void fail(parse_state *s, int line, int key, const char *fmt, const char *detail)
+{
+    if (s->failed)
+        return; /* keep the first error */
+    s->failed = 1;
+    char msg[256];
+    snprintf(msg, sizeof msg, fmt, detail ? detail : "");
+    const char *sec = key >= 0 ? KEYS[key].section : NULL;
+    if (sec && line > 0)
+        gc_errf(s->err, s->err_len, "%s:%d: [%s] %s: %s", s->path, line, sec, KEYS[key].name, msg);
+    else if (sec)
+        gc_errf(s->err, s->err_len, "%s: [%s] %s: %s", s->path, sec, KEYS[key].name, msg);
+    else
+        gc_errf(s->err, s->err_len, "%s:%d: %s", s->path, line, msg);
+}
+
+/* inih reader: fgets that counts lines and catches lines longer than inih's buffer. */
+static char *read_line(char *str, int num, void *stream)
+{
+    parse_state *s = stream;
+    if (!fgets(str, num, s->f))
+        return NULL;
+    s->line++;
+    s->line_cont = (str[0] == ' ' || str[0] == '\t');
+    size_t len = strlen(str);
+    if (len == (size_t)num - 1 && str[len - 1] != '\n' && !feof(s->f)) {
+        int c;
+        while ((c = fgetc(s->f)) != EOF && c != '\n')
+            ;
+        char d[32];
+        snprintf(d, sizeof d, "%d", num - 2);
+        fail(s, s->line, -1, "line is longer than %s characters; split a long list over indented lines", d);
+    }
+    return str;
+}
+
+static int find_key(const char *section, const char *name, int *section_known)
+{
+    *section_known = 0;
+    for (int k = 0; k < K_COUNT; k++) {
+        if (strcmp(KEYS[k].section, section) != 0)
+            continue;
+        *section_known = 1;
+        if (strcmp(KEYS[k].name, name) == 0)
+            return k;
+    }
+    return -1;
+}
+
+static void known_keys(const char *section, char *buf, size_t len)
+{
+    buf[0] = '\0';
+    for (int k = 0; k < K_COUNT; k++)
+        if (strcmp(KEYS[k].section, section) == 0) {
+            size_t used = strlen(buf);
+            snprintf(buf + used, len - used, "%s%s", used ? " " : "", KEYS[k].name);
+        }
+}
+
+/* Appends the numbers in value to key k; returns 0 or -1 (error reported). */
+static int parse_numbers(parse_state *s, int k, const char *value)
+{
+    const char *p = value;
+    for (;;) {
+        while (*p == ' ' || *p == '\t' || *p == ',')
+            p++;
+        if (*p == '\0')
+            return 0;
+        char tok[64];
+        size_t t = 0;
+        while (p[t] && p[t] != ' ' && p[t] != '\t' && p[t] != ',' && t < sizeof tok - 1) {
+            tok[t] = p[t];
+            t++;
+        }
+        tok[t] = '\0';
+        p += t;
+        char *end;
+        errno = 0;
+        double x = strtod(tok, &end);
+        if (end == tok || *end != '\0' || errno == ERANGE || !isfinite(x)) {
+            fail(s, s->line, k, "'%s' is not a finite number", tok);
+            return -1;
+        }
+        if (s->n[k] >= KEYS[k].count) {
+            char d[96];
+            snprintf(d, sizeof d, "%d (%s)", KEYS[k].count, KEYS[k].what);
+            fail(s, s->line, k, "too many numbers: expects %s", d);
+            return -1;
+        }
+        s->v[k][s->n[k]++] = x;
+    }
+}
+
+static int parse_choice(parse_state *s, int k, const char *value)
+{
+    const key_def *d = &KEYS[k];
+    if (d->kind == K_BOOL) {
+        static const char *const yes[] = {"true", "yes", "on", "1"}, *const no[] = {"false", "no", "off", "0"};
+        for (int i = 0; i < 4; i++) {
+            if (strcasecmp(value, yes[i]) == 0) { s->v[k][0] = 1; s->n[k] = 1; return 0; }
+            if (strcasecmp(value, no[i]) == 0) { s->v[k][0] = 0; s->n[k] = 1; return 0; }
+        }
+        fail(s, s->line, k, "'%s' is not a boolean (true or false)", value);
+        return -1;
+    }
+    /* enum: choices "a|b|c", stored as the index */
+    int idx = 0;
+    for (const char *c = d->what; *c; idx++) {
+        size_t len = strcspn(c, "|");
+        if (strlen(value) == len && strncmp(c, value, len) == 0) {
+            s->v[k][0] = idx;
+            s->n[k] = 1;
+            return 0;
+        }
+        c += len + (c[len] == '|');
+    }
+    char detail[128];
+    snprintf(detail, sizeof detail, "'%s' is not one of %s", value, d->what);
+    fail(s, s->line, k, "%s", detail);
+    return -1;
+}
+
+static int on_key(void *user, const char *section, const char *name, const char *value)
+{
+    parse_state *s = user;
+    if (s->failed)
+        return 1;
+    int section_known;
+    const int k = find_key(section, name, &section_known);
+    if (!section_known) {
+        char d[128];
+        snprintf(d, sizeof d, "[%s]", section);
+        fail(s, s->line, -1, "unknown section %s (known: motion turbulence augmentation washout platform can)", d);
+        return 0;
+    }
+    if (k < 0) {
+        char d[512], known[400];
+        known_keys(section, known, sizeof known);
+        snprintf(d, sizeof d, "unknown key '%s' in [%s] (known: %s)", name, section, known);
+        fail(s, s->line, -1, "%s", d);
+        return 0;
+    }
+    const int continuation = s->line_cont && s->last_key == k;
+    s->last_key = k;
+    if (continuation && KEYS[k].kind == K_NUM && KEYS[k].count > 1)
+        return parse_numbers(s, k, value) == 0;
+    if (s->key_line[k]) {
+        char d[32];
+        snprintf(d, sizeof d, "%d", s->key_line[k]);
+        fail(s, s->line, k, "given twice (first on line %s)", d);
+        return 0;
+    }
+    s->key_line[k] = s->line;
+    if (value[0] == '\0') {
+        fail(s, s->line, k, "missing value%s", "");
+        return 0;
+    }
+    if (KEYS[k].kind == K_NUM)
+        return parse_numbers(s, k, value) == 0;
+    return parse_choice(s, k, value) == 0;
+}
+
+/* Counts and ranges of every key, after the whole file was read. */
+static int check_keys(parse_state *s)
+{
+    const double rate_hz = s->key_line[K_RATE] ? s->v[K_RATE][0] : KEYS[K_RATE].def[0];
+    const double w_max_radps = 0.1 * M_PI * rate_hz; /* a tenth of the Nyquist frequency */
+    for (int k = 0; k < K_COUNT && !s->failed; k++) {
+        const key_def *d = &KEYS[k];
+        const int line = s->key_line[k];
+        if (!line) {
+            if (d->required)
+                fail(s, 0, k, "missing (required; %s)", d->what);
+            else
+                for (int i = 0; i < d->count; i++)
+                    s->v[k][i] = d->def[i];
+            s->n[k] = d->count;
+            continue;
+        }
+        if (d->kind != K_NUM)
+            continue;
+        if (s->n[k] != d->count) {
+            char detail[160];
+            snprintf(detail, sizeof detail, "expects %d number%s (%s), got %d", d->count, d->count > 1 ? "s" : "",
+                     d->what, s->n[k]);
+            fail(s, line, k, "%s", detail);
+            break;
+        }
+        char detail[200];
+        if (strcmp(d->what, HP3) == 0 || strcmp(d->what, HP2) == 0) {
+            const double wn = s->v[k][0], zeta = s->v[k][1], wb = d->count == 3 ? s->v[k][2] : 0.0;
+            if (!(wn > 0.0 && wn <= w_max_radps))
+                snprintf(detail, sizeof detail, "wn = %g rad/s must be in (0, %g] (a tenth of Nyquist at %g Hz)", wn,
+                         w_max_radps, rate_hz);
+            else if (!(zeta > 0.0 && zeta <= 5.0))
+                snprintf(detail, sizeof detail, "zeta = %g must be in (0, 5]", zeta);
+            else if (!(wb >= 0.0 && wb <= w_max_radps))
+                snprintf(detail, sizeof detail, "wb = %g rad/s must be 0 (second order) or in (0, %g]", wb, w_max_radps);
+            else
+                continue;
+            fail(s, line, k, "%s", detail);
+            break;
+        }
+        double hi = d->hi;
+        if (k == K_AUG_POLE)
+            hi = w_max_radps;
+        for (int i = 0; i < d->count; i++) {
+            const double x = s->v[k][i];
+            if ((d->lo_open ? x > d->lo : x >= d->lo) && x <= hi)
+                continue;
+            snprintf(detail, sizeof detail, "%g %s is outside %s%g, %g]", x, d->what, d->lo_open ? "(" : "[", d->lo, hi);
+            fail(s, line, k, "%s", detail);
+            break;
+        }
+    }
+    return s->failed ? -1 : 0;
+}
+
+static void hp_from(const parse_state *s, int k, gc_hp_params *hp)
+{
+    hp->wn_radps = s->v[k][0];
+    hp->zeta = s->v[k][1];
+    hp->wb_radps = KEYS[k].count == 3 ? s->v[k][2] : 0.0;
+}
+
+static void fill_conf(const parse_state *s, gc_conf *c)
+{
+    memset(c, 0, sizeof *c);
+    c->rate_hz = s->v[K_RATE][0];
+    c->thread = s->v[K_THREAD][0] != 0;
+    c->turb_source = (gc_turb_source)(int)s->v[K_SOURCE][0];
+    c->augment.enabled = s->v[K_AUG_EN][0] != 0;
+    c->augment.tf_gain = s->v[K_AUG_GAIN][0];
+    c->augment.tf_pole_radps = s->v[K_AUG_POLE][0];
+    c->augment.scale = s->v[K_AUG_SCALE][0];
+    hp_from(s, K_AUG_HPZ, &c->augment.hp_z);
+    for (int i = 0; i < 6; i++)
+        c->washout.scale[i] = s->v[K_SX + i][0];
+    for (int i = 0; i < 3; i++) {
+        hp_from(s, K_HPX + i, &c->washout.hp_trans[i]);
+        hp_from(s, K_HPP + i, &c->washout.hp_rot[i]);
+    }
+    hp_from(s, K_TILT_LP, &c->washout.tilt_lp);
+    c->washout.tilt_rate_limit_radps = s->v[K_TILT_RATE][0] * M_PI / 180.0;
+    for (int i = 0; i < GC_LEGS; i++)
+        for (int j = 0; j < 3; j++) {
+            c->base_joints_m[i][j] = s->v[K_BASE][3 * i + j];
+            c->top_joints_m[i][j] = s->v[K_TOP][3 * i + j];
+        }
+    c->neutral_height_m = s->v[K_NEUTRAL][0];
+    c->legs.leg_min_m = s->v[K_LMIN][0];
+    c->legs.leg_max_m = s->v[K_LMAX][0];
+    c->legs.speed_max_mps = s->v[K_LSPEED][0];
+    c->legs.accel_max_mps2 = s->v[K_LACC][0];
+    for (int j = 0; j < 3; j++)
+        c->pilot_offset_m[j] = s->v[K_PILOT][j];
+    c->can_enabled = s->v[K_CAN_EN][0] != 0;
+}
+
+/* Cross-checks and features that this version does not have. */
+static int check_conf(parse_state *s, const gc_conf *c)
+{
+    if (c->thread)
+        fail(s, s->key_line[K_THREAD], K_THREAD,
+             "true needs the motion thread, which arrives with the CAN interface; use false%s", "");
+    else if (c->can_enabled)
+        fail(s, s->key_line[K_CAN_EN], K_CAN_EN, "true: the CAN interface is not in this version; use false%s", "");
+    else if (c->turb_source == GC_TURB_PLUGIN)
+        fail(s, s->key_line[K_SOURCE], K_SOURCE,
+             "plugin needs the turbulence generator, which is not in this version; use host or off%s", "");
+    else if ((int)s->v[K_AUG_MODEL][0] != 0)
+        fail(s, s->key_line[K_AUG_MODEL], K_AUG_MODEL,
+             "full (full-order flight equations) is not in this version; use tf%s", "");
+    else if (!(c->legs.leg_max_m > c->legs.leg_min_m)) {
+        char d[96];
+        snprintf(d, sizeof d, "%g m must be above leg_min_m = %g m", c->legs.leg_max_m, c->legs.leg_min_m);
+        fail(s, s->key_line[K_LMAX], K_LMAX, "%s", d);
+    }
+    if (s->failed)
+        return -1;
+
+    gc_hexapod h;
+    char sub[200];
+    if (gc_hexapod_init(&h, c->base_joints_m, c->top_joints_m, c->neutral_height_m, sub, sizeof sub) != 0) {
+        fail(s, s->key_line[K_TOP], K_TOP, "%s", sub);
+        return -1;
+    }
+    const gc_pose neutral = {{0, 0, 0}, {0, 0, 0}};
+    double leg_m[GC_LEGS];
+    gc_hexapod_ik(&h, &neutral, leg_m);
+    for (int i = 0; i < GC_LEGS; i++) {
+        if (leg_m[i] > c->legs.leg_min_m && leg_m[i] < c->legs.leg_max_m)
+            continue;
+        snprintf(sub, sizeof sub, "the neutral pose puts leg %d at %.4f m, outside [leg_min_m, leg_max_m] = [%g, %g] m",
+                 i + 1, leg_m[i], c->legs.leg_min_m, c->legs.leg_max_m);
+        fail(s, s->key_line[K_NEUTRAL], K_NEUTRAL, "%s", sub);
+        return -1;
+    }
+    return 0;
+}
+
+int gc_conf_load(gc_conf *c, const char *path, char *err, size_t err_len)
+{
+    parse_state *s = calloc(1, sizeof *s);
+    if (!s)
+        return gc_errf(err, err_len, "%s: out of memory", path ? path : "(null)");
+    int rc = -1;
+    s->path = path ? path : "(null)";
+    s->err = err;
+    s->err_len = err_len;
+    s->last_key = -1;
+    s->f = path ? fopen(path, "r") : NULL;
+    if (!s->f) {
+        gc_errf(err, err_len, "%s: cannot open: %s", s->path, path ? strerror(errno) : "no path");
+        goto out;
+    }
+    const int ini_rc = ini_parse_stream(read_line, s, on_key, s);
+    if (ini_rc != 0 && !s->failed) {
+        if (ini_rc < 0)
+            gc_errf(err, err_len, "%s: read error", s->path);
+        else
+            gc_errf(err, err_len, "%s:%d: syntax error: expected [section], key = value, or a ; or # comment",
+                    s->path, ini_rc);
+        s->failed = 1;
+    }
+    if (!s->failed && check_keys(s) == 0) {
+        fill_conf(s, c);
+        rc = check_conf(s, c);
+    }
+out:
+    if (s->f)
+        fclose(s->f);
+    free(s);
+    return rc;
+}

@@ -1,0 +1,35 @@
+/* gc_conf: plugin.conf (INI, parsed with libinih) into a checked configuration.
+ * Every key, its unit, range and default is documented in the shipped plugin.conf. Errors are one line:
+ *   "FILE:LINE: [section] key: what is wrong"  (LINE omitted for a missing key).
+ */
+#ifndef GC_CONF_H
+#define GC_CONF_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "gc_augment.h"
+#include "gc_hexapod.h"
+#include "gc_limiter.h"
+#include "gc_washout.h"
+
+typedef enum gc_turb_source { GC_TURB_OFF = 0, GC_TURB_HOST = 1, GC_TURB_PLUGIN = 2 } gc_turb_source;
+
+typedef struct gc_conf {
+    double rate_hz;                /* [motion] rate_hz, Hz */
+    bool thread;                   /* [motion] thread */
+    gc_turb_source turb_source;    /* [turbulence] source */
+    gc_augment_params augment;     /* [augmentation] */
+    gc_washout_params washout;     /* [washout] (tilt rate in rad/s here, deg/s in the file) */
+    double base_joints_m[GC_LEGS][3], top_joints_m[GC_LEGS][3]; /* [platform] */
+    double neutral_height_m;
+    gc_limiter_params legs;        /* [platform] leg_min_m leg_max_m leg_speed_max_mps leg_accel_max_mps2 */
+    double pilot_offset_m[3];      /* [platform] pilot reference point in F_S, m */
+    bool can_enabled;              /* [can] enabled */
+} gc_conf;
+
+/* Reads and checks path (every value range, the cross-checks between keys, the platform geometry and
+ * the neutral pose within the leg range). Returns 0, or -1 with a one-line message in err. */
+int gc_conf_load(gc_conf *c, const char *path, char *err, size_t err_len);
+
+#endif

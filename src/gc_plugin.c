@@ -1,0 +1,221 @@
+#include "gc_plugin.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "gc_augment.h"
+#include "gc_conf.h"
+#include "gc_err.h"
+#include "gc_hexapod.h"
+#include "gc_limiter.h"
+#include "gc_washout.h"
+
+#define FK_MAX_ITER 8     /* warm-started Newton needs 1-3 */
+#define FK_TOL_M 1e-12    /* leg residual, m */
+
+struct gustcue_plugin {
+    gc_conf conf;
+    double step_s;            /* motion step, s */
+    int max_steps;            /* most motion steps one host frame may advance */
+    double clock_s;           /* host time not yet turned into motion steps, s, in [0, step_s) */
+    double last_dt_s;         /* last valid host dt, s */
+    gc_washout washout;
+    gc_augment augment;
+    gc_hexapod hexapod;
+    gc_limiter limiter;
+    gustcue_frame_in in;      /* latest valid input, held between host frames */
+    gc_pose desired;          /* chain output before limiting */
+    gc_pose commanded;        /* after limiting */
+    gustcue_frame_out out;    /* last step's output */
+    gc_step_observer observer;
+    void *observer_user;
+};
+
+static int all_finite_within(const double *v, int n, double bound)
+{
+    for (int i = 0; i < n; i++)
+        if (!(fabs(v[i]) <= bound)) /* false for NaN too */
+            return 0;
+    return 1;
+}
+
+/* The plausibility bounds documented in gustcue.h. */
+static int input_valid(const gustcue_frame_in *in)
+{
+    return in->dt_s >= 0.0 && in->dt_s <= 3600.0 && isfinite(in->t_s) &&
+           all_finite_within(in->f_pilot_B, 3, 200.0) && all_finite_within(in->omega_B, 3, 10.0) &&
+           all_finite_within(in->euler, 3, 1000.0) && all_finite_within(in->pos_I, 3, 1e8) &&
+           all_finite_within(in->vel_I, 3, 1e4) && in->tas_mps >= 0.0 && in->tas_mps <= 2000.0 &&
+           all_finite_within(in->host_gust_B, 3, 200.0) && all_finite_within(in->host_gust_B + 3, 3, 10.0);
+}
+
+static void level_flight(gustcue_frame_in *in)
+{
+    memset(in, 0, sizeof *in);
+    in->f_pilot_B[2] = -GUSTCUE_G_MPS2;
+}
+
+static void reset_chain(gustcue_plugin *p)
+{
+    gc_washout_reset(&p->washout);
+    gc_augment_reset(&p->augment);
+    memset(&p->desired, 0, sizeof p->desired);
+}
+
+gustcue_plugin *gc_plugin_create(const char *conf_path, char *err, size_t err_len)
+{
+    gustcue_plugin *p = calloc(1, sizeof *p);
+    char sub[256];
+    if (!p) {
+        gc_errf(err, err_len, "gustcue: out of memory");
+        return NULL;
+    }
+    if (gc_conf_load(&p->conf, conf_path, err, err_len) != 0)
+        goto fail;
+    const gc_conf *c = &p->conf;
+    p->step_s = 1.0 / c->rate_hz;
+    p->max_steps = (int)ceil(GUSTCUE_MAX_CATCHUP_S * c->rate_hz);
+    p->last_dt_s = p->step_s;
+    if (gc_washout_init(&p->washout, &c->washout, p->step_s, sub, sizeof sub) != 0 ||
+        gc_augment_init(&p->augment, &c->augment, p->step_s, sub, sizeof sub) != 0 ||
+        gc_hexapod_init(&p->hexapod, c->base_joints_m, c->top_joints_m, c->neutral_height_m, sub, sizeof sub) != 0)
+        goto fail_sub;
+    double neutral_m[GC_LEGS];
+    gc_hexapod_ik(&p->hexapod, &p->commanded, neutral_m);
+    if (gc_limiter_init(&p->limiter, &c->legs, p->step_s, neutral_m, sub, sizeof sub) != 0)
+        goto fail_sub;
+    level_flight(&p->in);
+    memcpy(p->out.leg_m, neutral_m, sizeof neutral_m);
+    p->out.state = GUSTCUE_STATE_ACTIVE;
+    return p;
+fail_sub:
+    gc_errf(err, err_len, "%s: %s", conf_path, sub);
+fail:
+    free(p);
+    return NULL;
+}
+
+void gc_plugin_destroy(gustcue_plugin *p)
+{
+    free(p);
+}
+
+void gc_plugin_set_observer(gustcue_plugin *p, gc_step_observer fn, void *user)
+{
+    p->observer = fn;
+    p->observer_user = user;
+}
+
+double gc_plugin_step_s(const gustcue_plugin *p)
+{
+    return p->step_s;
+}
+
+/* Runs the washout and the augmentation one step from the held input into p->desired and p->out. */
+static uint32_t chain_step(gustcue_plugin *p)
+{
+    gustcue_frame_out *o = &p->out;
+    const int gust_on = p->conf.turb_source == GC_TURB_HOST && !(p->in.flags & GUSTCUE_IN_ON_GROUND);
+    const double w_G_mps = gust_on ? p->in.host_gust_B[2] : 0.0;
+    gc_washout_step(&p->washout, p->in.f_pilot_B, p->in.omega_B, o->S_I1, o->beta_S);
+    gc_augment_step(&p->augment, w_G_mps, o->a_aug_I, o->S_I2);
+    for (int i = 0; i < 3; i++) {
+        p->desired.pos_m[i] = o->S_I1[i] + o->S_I2[i];
+        p->desired.euler_rad[i] = o->beta_S[i];
+    }
+    if (all_finite_within(p->desired.pos_m, 3, 1e9) && all_finite_within(p->desired.euler_rad, 3, 1e9))
+        return 0u;
+    /* Cannot happen with validated input; if it ever does, never let it reach the legs. */
+    reset_chain(p);
+    memset(o->S_I1, 0, sizeof o->S_I1);
+    memset(o->S_I2, 0, sizeof o->S_I2);
+    memset(o->a_aug_I, 0, sizeof o->a_aug_I);
+    return GUSTCUE_FAULT_INTERNAL;
+}
+
+/* Limits the desired pose in actuator space into p->commanded and the output's pose and legs. */
+static uint32_t limit_step(gustcue_plugin *p)
+{
+    gustcue_frame_out *o = &p->out;
+    double Ld_m[GC_LEGS], L_m[GC_LEGS];
+    uint32_t faults = 0u;
+    gc_hexapod_ik(&p->hexapod, &p->desired, Ld_m);
+    if (gc_limiter_step(&p->limiter, Ld_m, L_m) == 0u) {
+        p->commanded = p->desired;
+        memcpy(o->leg_m, L_m, sizeof L_m);
+    } else {
+        faults |= GUSTCUE_FAULT_LIMITED;
+        gc_pose pose = p->commanded; /* warm start: the legs moved by at most v_max dt */
+        if (gc_hexapod_fk(&p->hexapod, L_m, &pose, FK_MAX_ITER, FK_TOL_M) >= 0) {
+            p->commanded = pose;
+            gc_hexapod_ik(&p->hexapod, &p->commanded, o->leg_m);
+        } else {
+            faults |= GUSTCUE_FAULT_FK; /* the legs stay the limited ones; the pose is the last good one */
+            memcpy(o->leg_m, L_m, sizeof L_m);
+        }
+    }
+    memcpy(o->S_I, p->commanded.pos_m, sizeof o->S_I);
+    memcpy(o->beta_S, p->commanded.euler_rad, sizeof o->beta_S);
+    return faults;
+}
+
+/* Host time to whole motion steps; the remainder carries over. */
+static int steps_for(gustcue_plugin *p, double dt_s, uint32_t *faults)
+{
+    p->clock_s += dt_s;
+    double n = floor(p->clock_s / p->step_s + 1e-9);
+    if (n > p->max_steps) {
+        *faults |= GUSTCUE_FAULT_OVERRUN;
+        p->clock_s = 0.0;
+        return p->max_steps;
+    }
+    p->clock_s = fmax(0.0, p->clock_s - n * p->step_s);
+    return (int)n;
+}
+
+int gc_plugin_frame(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame_out *out)
+{
+    if (!p) {
+        if (out)
+            memset(out, 0, sizeof *out);
+        return GUSTCUE_ERR_ARG;
+    }
+    if (!in || !out) {
+        if (out)
+            *out = p->out;
+        return GUSTCUE_ERR_ARG;
+    }
+    uint32_t faults = 0u;
+    int rc = GUSTCUE_OK;
+    double dt_s = p->last_dt_s;
+    int run_chain = 0;
+    if (input_valid(in)) {
+        p->in = *in;
+        dt_s = in->dt_s;
+        p->last_dt_s = dt_s;
+        run_chain = !(in->flags & GUSTCUE_IN_PAUSED);
+        if (in->flags & GUSTCUE_IN_RESET)
+            reset_chain(p);
+    } else {
+        /* Ignored: the chain does not advance; the legs keep obeying their limits over the frame. */
+        faults |= GUSTCUE_FAULT_INPUT;
+        rc = GUSTCUE_ERR_INPUT;
+        if (in->dt_s >= 0.0 && in->dt_s <= 3600.0)
+            dt_s = in->dt_s;
+    }
+    const int n = steps_for(p, dt_s, &faults);
+    p->out.state = (run_chain || rc != GUSTCUE_OK) ? GUSTCUE_STATE_ACTIVE : GUSTCUE_STATE_HOLD;
+    for (int k = 0; k < n; k++) {
+        uint32_t step_faults = run_chain ? chain_step(p) : 0u;
+        step_faults |= limit_step(p);
+        faults |= step_faults;
+        if (p->observer) {
+            p->out.faults = step_faults;
+            p->observer(p->observer_user, &p->out);
+        }
+    }
+    p->out.faults = faults;
+    *out = p->out;
+    return rc;
+}

@@ -1,0 +1,27 @@
+/* The one exported symbol: the host ABI table (include/gustcue/gustcue.h). */
+#include "gustcue/gustcue.h"
+
+#include "gc_plugin.h"
+
+#ifndef GC_VERSION
+#define GC_VERSION "0.0.0"
+#endif
+
+static const char *gc_version(void)
+{
+    return GC_VERSION;
+}
+
+static const gustcue_api GC_API = {
+    .abi_version = GUSTCUE_ABI_VERSION,
+    .reserved = 0u,
+    .create = gc_plugin_create,
+    .frame = gc_plugin_frame,
+    .destroy = gc_plugin_destroy,
+    .version = gc_version,
+};
+
+__attribute__((visibility("default"))) const gustcue_api *gustcue_plugin_api(void)
+{
+    return &GC_API;
+}
