@@ -38,10 +38,12 @@ int gc_limiter_init(gc_limiter *l, const gc_limiter_params *p, double dt_s, cons
     return 0;
 }
 
-/* Largest speed (m/s) from which a leg stops within d_m at the acceleration limit, in whole steps. */
+/* Largest speed (m/s) from which a leg surely stops within d_m at the acceleration limit, in whole
+ * steps: moving at v this step and v - a dt, v - 2 a dt, ... after it covers at most v dt + v^2/(2a),
+ * so vb solves vb^2/(2a) + vb dt = d. */
 static double brake_speed(const gc_limiter *l, double d_m)
 {
-    const double h = 0.5 * l->a_max_mps2 * l->dt_s;
+    const double h = l->a_max_mps2 * l->dt_s;
     return d_m > 0.0 ? -h + sqrt(h * h + 2.0 * l->a_max_mps2 * d_m) : 0.0;
 }
 

@@ -3,12 +3,13 @@
  * Each leg follows its desired length Ld exactly when it can. Otherwise its velocity for the step is the
  * one closest to the exact-tracking velocity within, at once:
  *   |v| <= v_max,  |v - v_prev| <= a_max dt,
- *   v <= vb(hi - L) and -v <= vb(L - lo), with vb(d) = -a_max dt/2 + sqrt((a_max dt/2)^2 + 2 a_max d),
- * the largest speed from which the leg can still stop within d at a_max in discrete steps (so a leg
- * brakes ahead of a stop and never needs more than a_max there), and, towards the target, a relative
- * approach speed below vb(|error|) (no overshoot after a jump of the command). Position is L += v dt.
- * The braking bound is exactly feasible step after step (vb(d - v dt) = v - a_max dt at the bound), so
- * all limits hold together. The limits used internally are tightened by 1 micrometre and 1 ppm so the
+ *   v <= vb(hi - L) and -v <= vb(L - lo), with vb(d) = -a_max dt + sqrt((a_max dt)^2 + 2 a_max d):
+ * moving at v now and slowing by a_max dt per step covers at most v dt + v^2/(2 a_max), so vb is a speed
+ * from which the leg surely stops within d (a leg brakes ahead of a stop and never needs more than a_max
+ * there, and v dt <= d: it never reaches past the stop); and, towards the target, a relative approach
+ * speed below vb(|error|) (no overshoot after a jump of the command). Position is L += v dt.
+ * The braking bound stays feasible step after step (at the bound, v - a_max dt <= vb(d - v dt) with
+ * a_max dt^2/2 to spare), so all limits hold together. The limits used internally are tightened by 1 micrometre and 1 ppm so the
  * configured ones hold strictly, with room for the 1e-12 m of the forward-kinematics round trip.
  * The limiter's only state is each leg's (L, v): nothing upstream is clamped, so nothing winds up.
  */
