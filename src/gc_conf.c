@@ -81,11 +81,13 @@ typedef struct parse_state {
     int line_cont;     /* that line starts with white space (an inih continuation line) */
     int last_key;      /* key the handler saw last, or -1 */
     double v[K_COUNT][MAXV];
+    int v_line[K_COUNT][MAXV]; /* the line each number was on */
     int n[K_COUNT];
     int key_line[K_COUNT]; /* 0 = not given */
     char *err;
     size_t err_len;
     int failed;
+    int fail_line;     /* line of the error reported (0: none or no line) */
 } parse_state;
 
 static void fail(parse_state *s, int line, int key, const char *fmt, const char *detail)
@@ -93,7 +95,8 @@ static void fail(parse_state *s, int line, int key, const char *fmt, const char 
     if (s->failed)
         return; /* keep the first error */
     s->failed = 1;
-    char msg[256];
+    s->fail_line = line;
+    char msg[512];
     snprintf(msg, sizeof msg, fmt, detail ? detail : "");
     const char *sec = key >= 0 ? KEYS[key].section : NULL;
     if (sec && line > 0)
@@ -104,7 +107,38 @@ static void fail(parse_state *s, int line, int key, const char *fmt, const char 
         gc_errf(s->err, s->err_len, "%s:%d: %s", s->path, line, msg);
 }
 
-/* inih reader: fgets that counts lines and catches lines longer than inih's buffer. */
+static int section_known(const char *name)
+{
+    for (int k = 0; k < K_COUNT; k++)
+        if (strcmp(KEYS[k].section, name) == 0)
+            return 1;
+    return 0;
+}
+
+/* A [section] header on a raw line: it must start in column 1 (an indented line is a continuation
+ * for inih) and name a known section, even when no key follows it. */
+static void check_section_line(parse_state *s, const char *line)
+{
+    const char *p = line + strspn(line, " \t");
+    if (*p != '[')
+        return;
+    if (p != line) {
+        fail(s, s->line, -1, "a [section] header must start in column 1%s", "");
+        return;
+    }
+    char name[64];
+    const size_t len = strcspn(p + 1, "]\r\n");
+    if (p[1 + len] != ']' || len >= sizeof name)
+        return; /* inih reports the syntax error */
+    memcpy(name, p + 1, len);
+    name[len] = '\0';
+    if (!section_known(name))
+        fail(s, s->line, -1, "unknown section [%s] (known: motion turbulence augmentation washout platform can)",
+             name);
+}
+
+/* inih reader: fgets that counts lines, catches lines longer than inih's buffer and checks section
+ * headers (inih does not tell the handler about a section without keys). */
 static char *read_line(char *str, int num, void *stream)
 {
     parse_state *s = stream;
@@ -121,6 +155,7 @@ static char *read_line(char *str, int num, void *stream)
         snprintf(d, sizeof d, "%d", num - 2);
         fail(s, s->line, -1, "line is longer than %s characters; split a long list over indented lines", d);
     }
+    check_section_line(s, str);
     return str;
 }
 
@@ -147,27 +182,24 @@ static void known_keys(const char *section, char *buf, size_t len)
         }
 }
 
-/* Appends the numbers in value to key k; returns 0 or -1 (error reported). */
+/* Appends the numbers in value to key k; returns 0 or -1 (error reported). Numbers are separated by
+ * white space or commas and parsed in place, so no number is ever cut. */
 static int parse_numbers(parse_state *s, int k, const char *value)
 {
     const char *p = value;
     for (;;) {
-        while (*p == ' ' || *p == '\t' || *p == ',')
-            p++;
+        p += strspn(p, " \t,");
         if (*p == '\0')
             return 0;
-        char tok[64];
-        size_t t = 0;
-        while (p[t] && p[t] != ' ' && p[t] != '\t' && p[t] != ',' && t < sizeof tok - 1) {
-            tok[t] = p[t];
-            t++;
-        }
-        tok[t] = '\0';
-        p += t;
+        const size_t len = strcspn(p, " \t,");
         char *end;
         errno = 0;
-        double x = strtod(tok, &end);
-        if (end == tok || *end != '\0' || errno == ERANGE || !isfinite(x)) {
+        const double x = strtod(p, &end);
+        /* ERANGE with a tiny result is underflow (a denormal or 0): a finite number, accepted */
+        const int overflow = errno == ERANGE && fabs(x) > 1.0;
+        if (end != p + len || len == 0 || overflow || !isfinite(x)) {
+            char tok[48];
+            snprintf(tok, sizeof tok, "%.*s%s", (int)(len < 40 ? len : 40), p, len > 40 ? "..." : "");
             fail(s, s->line, k, "'%s' is not a finite number", tok);
             return -1;
         }
@@ -177,7 +209,9 @@ static int parse_numbers(parse_state *s, int k, const char *value)
             fail(s, s->line, k, "too many numbers: expects %s", d);
             return -1;
         }
+        s->v_line[k][s->n[k]] = s->line;
         s->v[k][s->n[k]++] = x;
+        p += len;
     }
 }
 
@@ -230,10 +264,18 @@ static int on_key(void *user, const char *section, const char *name, const char 
         fail(s, s->line, -1, "%s", d);
         return 0;
     }
-    const int continuation = s->line_cont && s->last_key == k;
+    const int is_list = KEYS[k].kind == K_NUM && KEYS[k].count > 1;
+    if (s->line_cont && s->last_key == k) { /* inih passes an indented line as more of the last key */
+        if (strchr(value, '='))
+            fail(s, s->line, k, "an indented 'key = value' line is read as more of this key: start key lines in "
+                 "column 1%s", "");
+        else if (!is_list)
+            fail(s, s->line, k, "an indented line continues this key, which takes a single value%s", "");
+        else
+            return parse_numbers(s, k, value) == 0;
+        return 0;
+    }
     s->last_key = k;
-    if (continuation && KEYS[k].kind == K_NUM && KEYS[k].count > 1)
-        return parse_numbers(s, k, value) == 0;
     if (s->key_line[k]) {
         char d[32];
         snprintf(d, sizeof d, "%d", s->key_line[k]);
@@ -241,7 +283,7 @@ static int on_key(void *user, const char *section, const char *name, const char 
         return 0;
     }
     s->key_line[k] = s->line;
-    if (value[0] == '\0') {
+    if (value[0] == '\0' && !is_list) { /* a list may start on the indented lines below */
         fail(s, s->line, k, "missing value%s", "");
         return 0;
     }
@@ -298,8 +340,18 @@ static int check_keys(parse_state *s)
             const double x = s->v[k][i];
             if ((d->lo_open ? x > d->lo : x >= d->lo) && x <= hi)
                 continue;
-            snprintf(detail, sizeof detail, "%g %s is outside %s%g, %g]", x, d->what, d->lo_open ? "(" : "[", d->lo, hi);
-            fail(s, line, k, "%s", detail);
+            char which[48] = "", unit[16] = "";
+            if (d->count == 18)
+                snprintf(which, sizeof which, "joint %d %c = ", i / 3 + 1, "xyz"[i % 3]);
+            else if (d->count == 3)
+                snprintf(which, sizeof which, "%c = ", "xyz"[i]);
+            if (d->count <= 3 && strcmp(d->what, "-") != 0 && !strchr(d->what, ' '))
+                snprintf(unit, sizeof unit, " %s", d->what);
+            else if (d->count > 1)
+                snprintf(unit, sizeof unit, " m");
+            snprintf(detail, sizeof detail, "%s%g%s is outside %s%g, %g]", which, x, unit, d->lo_open ? "(" : "[",
+                     d->lo, hi);
+            fail(s, s->v_line[k][i], k, "%s", detail);
             break;
         }
     }
@@ -405,7 +457,9 @@ int gc_conf_load(gc_conf *c, const char *path, char *err, size_t err_len)
         goto out;
     }
     const int ini_rc = ini_parse_stream(read_line, s, on_key, s);
-    if (ini_rc != 0 && !s->failed) {
+    /* inih returns the first line it found wrong (a syntax error, or a line our handler refused);
+     * a syntax error before our first error is the one to report */
+    if (ini_rc < 0 || (ini_rc > 0 && (!s->failed || ini_rc < s->fail_line))) {
         if (ini_rc < 0)
             gc_errf(err, err_len, "%s: read error", s->path);
         else

@@ -178,10 +178,10 @@ static int gc_hexapod_check_finite(const gc_hexapod *h, char *err, size_t err_le
     for (int i = 0; i < GC_LEGS; i++) {
         const double *b = h->base_m[i], *t = h->top_m[i];
         if (!gc_hexapod_finite_n(b, 3))
-            return gc_errf(err, err_len, "base joint %d has a non-finite coordinate (%g, %g, %g) m", i,
+            return gc_errf(err, err_len, "base joint %d has a non-finite coordinate (%g, %g, %g) m", i + 1,
                            b[0], b[1], b[2]);
         if (!gc_hexapod_finite_n(t, 3))
-            return gc_errf(err, err_len, "top joint %d has a non-finite coordinate (%g, %g, %g) m", i,
+            return gc_errf(err, err_len, "top joint %d has a non-finite coordinate (%g, %g, %g) m", i + 1,
                            t[0], t[1], t[2]);
     }
     if (!isfinite(h->neutral_height_m))
@@ -222,7 +222,7 @@ static int gc_hexapod_check_neutral(const gc_hexapod *h, char *err, size_t err_l
     gc_hexapod_jacobian(h, &neutral, J, leg_m);
     for (int i = 0; i < GC_LEGS; i++)
         if (!(leg_m[i] > GC_HEXAPOD_LEG_MIN_M))
-            return gc_errf(err, err_len, "leg %d is %g m long at the neutral pose; it must exceed %g m", i,
+            return gc_errf(err, err_len, "leg %d is %g m long at the neutral pose; it must exceed %g m", i + 1,
                            leg_m[i], GC_HEXAPOD_LEG_MIN_M);
     double cond = INFINITY; /* ||J||_inf ||J^-1||_inf, - */
     if (gc_invert(6, &J[0][0], &Jinv[0][0]) == 0)

@@ -434,10 +434,10 @@ static void test_init_rejects_non_finite(void **state)
     double base_m[GC_LEGS][3], top_m[GC_LEGS][3];
     t_large_geometry(base_m, top_m);
     base_m[3][1] = NAN;
-    t_expect_reject(base_m, top_m, T_NEUTRAL_HEIGHT_M, "base joint 3 has a non-finite");
+    t_expect_reject(base_m, top_m, T_NEUTRAL_HEIGHT_M, "base joint 4 has a non-finite");
     t_large_geometry(base_m, top_m);
     top_m[5][2] = INFINITY;
-    t_expect_reject(base_m, top_m, T_NEUTRAL_HEIGHT_M, "top joint 5 has a non-finite");
+    t_expect_reject(base_m, top_m, T_NEUTRAL_HEIGHT_M, "top joint 6 has a non-finite");
     t_large_geometry(base_m, top_m);
     t_expect_reject(base_m, top_m, NAN, "neutral_height_m");
     t_expect_reject(base_m, top_m, INFINITY, "neutral_height_m");
@@ -452,7 +452,7 @@ static void test_init_rejects_bad_height(void **state)
     t_expect_reject(base_m, top_m, -1.83, "neutral_height_m is -1.83 m; it must be positive");
 }
 
-/* Base joint 2 placed exactly on top joint 2's neutral position: a zero-length leg. */
+/* Base joint index 2 (joint 3) placed exactly on its top joint: a zero-length leg 3 (1-based). */
 static void test_init_rejects_zero_leg(void **state)
 {
     (void)state;
@@ -461,7 +461,7 @@ static void test_init_rejects_zero_leg(void **state)
     base_m[2][0] = top_m[2][0];
     base_m[2][1] = top_m[2][1];
     base_m[2][2] = -T_NEUTRAL_HEIGHT_M;
-    t_expect_reject(base_m, top_m, T_NEUTRAL_HEIGHT_M, "leg 2 is 0 m long");
+    t_expect_reject(base_m, top_m, T_NEUTRAL_HEIGHT_M, "leg 3 is 0 m long");
 }
 
 static void test_init_rejects_null(void **state)
