@@ -1,6 +1,6 @@
 #!/bin/sh
 # The newcomer's demo flight (make demo): 60 s of level flight at 21,000 ft through moderate host
-# turbulence (turb:2.18:7, sigma_w = 2.18 m/s) with a 3 s pilot pull-up (-2 m/s^2 on f_z from 20 s to
+# turbulence (turb:2.18:7, sigma_w = 2.18 m/s) with a 3 s pilot pull-up (-1 m/s^2 on f_z from 20 s to
 # 23 s), flown twice at 60 Hz on plugin.conf: once as configured (motion augmentation enabled) and once
 # with [augmentation] enabled = false. Prints how much heave the augmentation adds.
 # Usage: sh tools/demo.sh BUILD_DIR     (POSIX sh, awk and sed only)
@@ -10,7 +10,7 @@ BUILD=${1:-build}
 HOST=$BUILD/gustcue-host
 PLUGIN=$BUILD/gustcue.so
 CONF=${GUSTCUE_DEMO_CONF:-plugin.conf}
-SPEC='turb:2.18:7+step:fz:-2.0:20+step:fz:2.0:23'
+SPEC='turb:2.18:7+step:fz:-1.0:20+step:fz:1.0:23'
 DUR=60
 RATE=60
 OUT=$BUILD/demo
@@ -40,7 +40,7 @@ awk '
 ' "$CONF" >"$NOAUG"
 
 echo "gustcue demo: ${DUR} s at ${RATE} Hz, level flight at 21,000 ft / 400 kt through host turbulence"
-echo "  (Dryden sigma_w 2.18 m/s, seed 7) with a pilot pull-up of -2 m/s^2 on f_z from 20 s to 23 s"
+echo "  (Dryden sigma_w 2.18 m/s, seed 7) with a pilot pull-up of -1 m/s^2 (0.1 g) on f_z from 20 s to 23 s"
 echo "  --input '$SPEC'"
 echo
 
