@@ -280,7 +280,7 @@ static void test_shipped_loads(void **state)
     ASSERT_NEAR(c.augment.tf_gain, 65.0, 0.0);      /* 1/s^3 */
     ASSERT_NEAR(c.augment.tf_pole_radps, 10.0, 0.0); /* rad/s */
     ASSERT_NEAR(c.augment.scale, 0.5, 0.0);          /* - */
-    ASSERT_HP(c.augment.hp_z, 1.0, 1.0, 0.2);
+    ASSERT_HP(c.augment.hp_z, 2.0, 1.0, 0.5); /* shipped: tuned for the base */
     ASSERT_NEAR(c.washout.scale[2], 0.5, 0.0); /* scale_z, - */
     ASSERT_HP(c.washout.hp_trans[2], 1.0, 1.0, 0.2);
     ASSERT_NEAR(c.washout.tilt_rate_limit_radps, 3.0 * T_PI / 180.0, 1e-15); /* 3 deg/s in rad/s */
