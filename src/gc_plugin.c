@@ -63,8 +63,15 @@ static void reset_chain(gustcue_plugin *p)
     memset(&p->desired, 0, sizeof p->desired);
 }
 
+#ifndef GC_SYSCONFDIR
+#define GC_SYSCONFDIR "/etc"
+#endif
+#define GC_DEFAULT_CONF GC_SYSCONFDIR "/gustcue/plugin.conf"
+
 gustcue_plugin *gc_plugin_create(const char *conf_path, char *err, size_t err_len)
 {
+    if (!conf_path)
+        conf_path = GC_DEFAULT_CONF;
     gustcue_plugin *p = calloc(1, sizeof *p);
     char sub[256];
     if (!p) {

@@ -178,7 +178,12 @@ static void test_create_errors_and_null_arguments(void **state)
     assert_null(f->api->create("/nonexistent/plugin.conf", err, sizeof err));
     assert_non_null(strstr(err, "/nonexistent/plugin.conf"));
     assert_null(f->api->create("/nonexistent/plugin.conf", NULL, 0));
-    assert_null(f->api->create(NULL, err, sizeof err));
+    /* NULL means the installed conf: either it is there, or the message names where it looked */
+    gustcue_plugin *installed = f->api->create(NULL, err, sizeof err);
+    if (installed)
+        f->api->destroy(installed);
+    else
+        assert_non_null(strstr(err, "/gustcue/plugin.conf"));
     assert_null(f->api->create(conf_with(f, "washout", "scale_x", "abc"), err, sizeof err));
     assert_non_null(strstr(err, "scale_x"));
     gustcue_frame_in in;

@@ -139,7 +139,8 @@ typedef struct gustcue_frame_out {
 
 typedef struct gustcue_api {
     uint32_t abi_version, reserved;
-    /* Reads the INI file conf_path and allocates everything. On any error returns NULL and writes a
+    /* Reads the INI file conf_path (NULL: the installed SYSCONFDIR/gustcue/plugin.conf, normally
+     * /etc/gustcue/plugin.conf) and allocates everything. On any error returns NULL and writes a
      * one-line message (file:line: [section] key: what is wrong) into err (err_len bytes, may be 0). */
     gustcue_plugin *(*create)(const char *conf_path, char *err, size_t err_len);
     /* One host frame: see above. Returns GUSTCUE_OK or a negative GUSTCUE_ERR_*; out is always filled
