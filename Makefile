@@ -29,12 +29,14 @@ endif
 
 INIH_CFLAGS   := $(shell $(PKG_CONFIG) --cflags inih 2>/dev/null)
 INIH_LIBS     := $(shell $(PKG_CONFIG) --libs inih 2>/dev/null || echo -linih)
+FFTW_CFLAGS   := $(shell $(PKG_CONFIG) --cflags fftw3f 2>/dev/null)
+FFTW_LIBS     := -lfftw3f_threads $(shell $(PKG_CONFIG) --libs fftw3f 2>/dev/null || echo -lfftw3f)
 CMOCKA_CFLAGS := $(shell $(PKG_CONFIG) --cflags cmocka 2>/dev/null)
 CMOCKA_LIBS   := $(shell $(PKG_CONFIG) --libs cmocka 2>/dev/null || echo -lcmocka)
 
 LIB_SRC   := $(sort $(wildcard src/*.c))
 LIB_OBJ   := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
-LIB_LIBS  := $(INIH_LIBS) -lm
+LIB_LIBS  := $(INIH_LIBS) $(FFTW_LIBS) -lm -pthread
 HOST_SRC  := $(sort $(wildcard host/*.c))
 TEST_SRC  := $(sort $(wildcard tests/test_*.c))
 TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
@@ -49,7 +51,7 @@ all: $(PLUGIN) $(HOST)
 
 $(BUILD)/obj/%.o: src/%.c $(wildcard src/*.h) include/gustcue/gustcue.h
 	@mkdir -p $(@D)
-	$(CC) $(GC_CPPFLAGS) $(INIH_CFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) -c -o $@ $<
+	$(CC) $(GC_CPPFLAGS) $(INIH_CFLAGS) $(FFTW_CFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) -pthread -c -o $@ $<
 
 # The plugin: no SONAME (it is dlopen()ed, not linked against); only gustcue_plugin_api is exported.
 $(PLUGIN): $(LIB_OBJ) src/gustcue.map
@@ -66,9 +68,15 @@ $(BUILD)/tests/%: tests/%.c $(LIB_OBJ) $(wildcard tests/*.h)
 	$(CC) $(GC_CPPFLAGS) $(CMOCKA_CFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) \
 	    -o $@ $< $(LIB_OBJ) $(CMOCKA_LIBS) $(LIB_LIBS) -ldl
 
-$(BUILD)/bench/%: bench/%.c include/gustcue/gustcue.h
+# bench_frame loads the plugin through the ABI; the others link the library objects directly.
+$(BUILD)/bench/bench_frame: bench/bench_frame.c include/gustcue/gustcue.h
 	@mkdir -p $(@D)
 	$(CC) $(GC_CPPFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) -o $@ $< -ldl -lm
+
+$(BUILD)/bench/%: bench/%.c $(LIB_OBJ)
+	@mkdir -p $(@D)
+	$(CC) $(GC_CPPFLAGS) $(FFTW_CFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) -o $@ $< \
+	    $(LIB_OBJ) $(LIB_LIBS) -ldl
 
 check: $(PLUGIN) $(HOST) $(TEST_BIN)
 	@BUILD=$(BUILD) PYTHON=$(PYTHON) sh tests/run-tests.sh $(TEST_BIN)
@@ -77,7 +85,9 @@ check-asan:
 	$(MAKE) BUILD=build/asan SAN=1 check
 
 bench: $(PLUGIN) $(BENCH_BIN)
-	@for b in $(BENCH_BIN); do $$b $(PLUGIN) plugin.conf || exit 1; done
+	@$(BUILD)/bench/bench_frame $(PLUGIN) plugin.conf
+	@$(BUILD)/bench/bench_turb 2
+	@BUILD=$(BUILD) sh bench/peers.sh
 
 # The demo flight: level flight through host-side turbulence with a pilot pull-up in the middle,
 # once with augmentation and once without; prints what the platform did.
