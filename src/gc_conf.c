@@ -12,7 +12,7 @@
 
 #define MAXV 18 /* most numbers one key takes */
 
-typedef enum { K_NUM, K_BOOL, K_ENUM } key_kind;
+typedef enum { K_NUM, K_INT, K_BOOL, K_ENUM, K_STR } key_kind; /* K_INT: numbers that must be whole */
 
 /* One key of plugin.conf. Numbers: exactly `count` of them, each in [lo, hi] (lo excluded when
  * lo_open). HP keys (what != NULL and count 2 or 3 "wn zeta [wb]") get their own check. */
@@ -29,6 +29,8 @@ typedef struct key_def {
 
 enum {
     K_RATE, K_THREAD, K_SOURCE,
+    K_INTENSITY, K_SIGMA, K_LSCALE, K_GRID, K_SPACING, K_SEED, K_PATCHY, K_KURT, K_PATCHLEN, K_SPAN, K_TAIL,
+    K_CACHE, K_BACKGROUND, K_TTHREADS, K_AUG_INPUT,
     K_AUG_EN, K_AUG_MODEL, K_AUG_GAIN, K_AUG_POLE, K_AUG_SCALE, K_AUG_HPZ,
     K_SX, K_SY, K_SZ, K_SP, K_SQ, K_SR, K_HPX, K_HPY, K_HPZ, K_HPP, K_HPQ, K_HPR, K_TILT_LP, K_TILT_RATE,
     K_BASE, K_TOP, K_NEUTRAL, K_LMIN, K_LMAX, K_LSPEED, K_LACC, K_PILOT,
@@ -42,6 +44,21 @@ static const key_def KEYS[K_COUNT] = {
     [K_RATE] = {"motion", "rate_hz", K_NUM, 1, 50, 5000, 0, "Hz", 0, {500}},
     [K_THREAD] = {"motion", "thread", K_BOOL, 1, 0, 1, 0, "true|false", 0, {0}},
     [K_SOURCE] = {"turbulence", "source", K_ENUM, 1, 0, 2, 0, "off|host|plugin", 0, {1}},
+    [K_INTENSITY] = {"turbulence", "intensity", K_ENUM, 1, 0, 2, 0, "light|moderate|severe", 0, {1}},
+    [K_SIGMA] = {"turbulence", "sigma_mps", K_NUM, 1, 0, 50, 1, "m/s", 0, {0}},
+    [K_LSCALE] = {"turbulence", "length_scale_m", K_NUM, 1, 1, 1e5, 0, "m", 0, {762}},
+    [K_GRID] = {"turbulence", "grid", K_INT, 3, 4, 65536, 0, "Nx Ny Nz, even", 0, {8192, 32, 32}},
+    [K_SPACING] = {"turbulence", "spacing_m", K_NUM, 3, 0, 1000, 1, "dx dy dz, m", 0, {5, 5, 5}},
+    [K_SEED] = {"turbulence", "seed", K_INT, 1, 0, 9007199254740992.0, 0, "-", 0, {1}},
+    [K_PATCHY] = {"turbulence", "patchy", K_BOOL, 1, 0, 1, 0, "true|false", 0, {1}},
+    [K_KURT] = {"turbulence", "patchy_kurtosis", K_NUM, 1, 3.01, 9, 0, "-", 0, {6}},
+    [K_PATCHLEN] = {"turbulence", "patch_length_m", K_NUM, 1, 0, 1e7, 1, "m", 0, {0}},
+    [K_SPAN] = {"turbulence", "span_m", K_NUM, 1, 0, 200, 1, "m", 0, {59.6}},
+    [K_TAIL] = {"turbulence", "tail_arm_m", K_NUM, 1, 0, 200, 1, "m", 0, {31.0}},
+    [K_CACHE] = {"turbulence", "cache_dir", K_STR, 1, 0, 0, 0, "a directory, or none", 0, {0}},
+    [K_BACKGROUND] = {"turbulence", "background", K_BOOL, 1, 0, 1, 0, "true|false", 0, {1}},
+    [K_TTHREADS] = {"turbulence", "threads", K_INT, 1, 1, 16, 0, "-", 0, {2}},
+    [K_AUG_INPUT] = {"augmentation", "input", K_ENUM, 1, 0, 0, 0, "w", 0, {0}},
     [K_AUG_EN] = {"augmentation", "enabled", K_BOOL, 1, 0, 1, 0, "true|false", 0, {1}},
     [K_AUG_MODEL] = {"augmentation", "model", K_ENUM, 1, 0, 1, 0, "tf|full", 0, {0}},
     [K_AUG_GAIN] = {"augmentation", "tf_gain", K_NUM, 1, -1000, 1000, 0, "1/s^3", 0, {65}},
@@ -82,6 +99,7 @@ typedef struct parse_state {
     int last_key;      /* key the handler saw last, or -1 */
     double v[K_COUNT][MAXV];
     int v_line[K_COUNT][MAXV]; /* the line each number was on */
+    char str[K_COUNT][256];    /* K_STR values */
     int n[K_COUNT];
     int key_line[K_COUNT]; /* 0 = not given */
     char *err;
@@ -264,7 +282,8 @@ static int on_key(void *user, const char *section, const char *name, const char 
         fail(s, s->line, -1, "%s", d);
         return 0;
     }
-    const int is_list = KEYS[k].kind == K_NUM && KEYS[k].count > 1;
+    const int numeric = KEYS[k].kind == K_NUM || KEYS[k].kind == K_INT;
+    const int is_list = numeric && KEYS[k].count > 1;
     if (s->line_cont && s->last_key == k) { /* inih passes an indented line as more of the last key */
         if (strchr(value, '='))
             fail(s, s->line, k, "an indented 'key = value' line is read as more of this key: start key lines in "
@@ -287,8 +306,17 @@ static int on_key(void *user, const char *section, const char *name, const char 
         fail(s, s->line, k, "missing value%s", "");
         return 0;
     }
-    if (KEYS[k].kind == K_NUM)
+    if (numeric)
         return parse_numbers(s, k, value) == 0;
+    if (KEYS[k].kind == K_STR) {
+        if (strlen(value) >= sizeof s->str[k]) {
+            fail(s, s->line, k, "longer than 255 characters%s", "");
+            return 0;
+        }
+        strcpy(s->str[k], value);
+        s->n[k] = 1;
+        return 1;
+    }
     return parse_choice(s, k, value) == 0;
 }
 
@@ -309,7 +337,7 @@ static int check_keys(parse_state *s)
             s->n[k] = d->count;
             continue;
         }
-        if (d->kind != K_NUM)
+        if (d->kind != K_NUM && d->kind != K_INT)
             continue;
         if (s->n[k] != d->count) {
             char detail[160];
@@ -338,7 +366,8 @@ static int check_keys(parse_state *s)
             hi = w_max_radps;
         for (int i = 0; i < d->count; i++) {
             const double x = s->v[k][i];
-            if ((d->lo_open ? x > d->lo : x >= d->lo) && x <= hi)
+            const int whole = d->kind != K_INT || x == floor(x);
+            if ((d->lo_open ? x > d->lo : x >= d->lo) && x <= hi && whole)
                 continue;
             char which[48] = "", unit[16] = "";
             if (d->count == 18)
@@ -347,10 +376,13 @@ static int check_keys(parse_state *s)
                 snprintf(which, sizeof which, "%c = ", "xyz"[i]);
             if (d->count <= 3 && strcmp(d->what, "-") != 0 && !strchr(d->what, ' '))
                 snprintf(unit, sizeof unit, " %s", d->what);
-            else if (d->count > 1)
+            else if (d->count > 1 && strstr(d->what, ", m"))
                 snprintf(unit, sizeof unit, " m");
-            snprintf(detail, sizeof detail, "%s%g%s is outside %s%g, %g]", which, x, unit, d->lo_open ? "(" : "[",
-                     d->lo, hi);
+            if (!whole)
+                snprintf(detail, sizeof detail, "%s%g is not a whole number", which, x);
+            else
+                snprintf(detail, sizeof detail, "%s%.15g%s is outside %s%g, %g]", which, x, unit,
+                         d->lo_open ? "(" : "[", d->lo, hi);
             fail(s, s->v_line[k][i], k, "%s", detail);
             break;
         }
@@ -371,6 +403,24 @@ static void fill_conf(const parse_state *s, gc_conf *c)
     c->rate_hz = s->v[K_RATE][0];
     c->thread = s->v[K_THREAD][0] != 0;
     c->turb_source = (gc_turb_source)(int)s->v[K_SOURCE][0];
+    static const double intensity_sigma_mps[3] = {1.05, 2.18, 6.35}; /* light, moderate, severe at 21,000 ft */
+    gc_turb_params *t = &c->turb;
+    t->sigma_mps = s->key_line[K_SIGMA] ? s->v[K_SIGMA][0] : intensity_sigma_mps[(int)s->v[K_INTENSITY][0]];
+    t->L_m = s->v[K_LSCALE][0];
+    for (int i = 0; i < 3; i++) {
+        t->dims.n[i] = (int)s->v[K_GRID][i];
+        t->dims.d_m[i] = s->v[K_SPACING][i];
+    }
+    t->seed = (uint64_t)s->v[K_SEED][0];
+    t->patchy = s->v[K_PATCHY][0] != 0;
+    t->patchy_kurtosis = s->v[K_KURT][0];
+    t->patch_length_m = s->key_line[K_PATCHLEN] ? s->v[K_PATCHLEN][0] : 10.0 * t->L_m;
+    t->span_m = s->v[K_SPAN][0];
+    t->tail_arm_m = s->v[K_TAIL][0];
+    if (strcmp(s->str[K_CACHE], "none") != 0)
+        snprintf(t->cache_dir, sizeof t->cache_dir, "%s", s->str[K_CACHE]);
+    t->background = s->v[K_BACKGROUND][0] != 0;
+    t->threads = (int)s->v[K_TTHREADS][0];
     c->augment.enabled = s->v[K_AUG_EN][0] != 0;
     c->augment.tf_gain = s->v[K_AUG_GAIN][0];
     c->augment.tf_pole_radps = s->v[K_AUG_POLE][0];
@@ -407,10 +457,19 @@ static int check_conf(parse_state *s, const gc_conf *c)
              "true needs the motion thread, which arrives with the CAN interface; use false%s", "");
     else if (c->can_enabled)
         fail(s, s->key_line[K_CAN_EN], K_CAN_EN, "true: the CAN interface is not in this version; use false%s", "");
-    else if (c->turb_source == GC_TURB_PLUGIN)
-        fail(s, s->key_line[K_SOURCE], K_SOURCE,
-             "plugin needs the turbulence generator, which is not in this version; use host or off%s", "");
-    else if ((int)s->v[K_AUG_MODEL][0] != 0)
+    else if (s->key_line[K_SIGMA] && s->key_line[K_INTENSITY]) {
+        char d[32];
+        snprintf(d, sizeof d, "%d", s->key_line[K_INTENSITY]);
+        fail(s, s->key_line[K_SIGMA], K_SIGMA, "give sigma_mps or intensity, not both (intensity is on line %s)", d);
+    } else if (c->turb.dims.n[0] % 2 || c->turb.dims.n[1] % 2 || c->turb.dims.n[2] % 2 ||
+             (double)c->turb.dims.n[0] * c->turb.dims.n[1] * c->turb.dims.n[2] > 268435456.0)
+        fail(s, s->key_line[K_GRID], K_GRID, "every count must be even and their product at most 2^28%s", "");
+    else if (c->turb.patch_length_m > 0.5 * c->turb.dims.n[0] * c->turb.dims.d_m[0]) {
+        char d[160];
+        snprintf(d, sizeof d, "%g m does not fit twice in the box length %g m (grid x spacing along x)",
+                 c->turb.patch_length_m, c->turb.dims.n[0] * c->turb.dims.d_m[0]);
+        fail(s, s->key_line[K_PATCHLEN] ? s->key_line[K_PATCHLEN] : s->key_line[K_GRID], K_PATCHLEN, "%s", d);
+    } else if ((int)s->v[K_AUG_MODEL][0] != 0)
         fail(s, s->key_line[K_AUG_MODEL], K_AUG_MODEL,
              "full (full-order flight equations) is not in this version; use tf%s", "");
     else if (!(c->legs.leg_max_m > c->legs.leg_min_m)) {

@@ -11,6 +11,7 @@
 #include "gc_augment.h"
 #include "gc_hexapod.h"
 #include "gc_limiter.h"
+#include "gc_turb.h"
 #include "gc_washout.h"
 
 typedef enum gc_turb_source { GC_TURB_OFF = 0, GC_TURB_HOST = 1, GC_TURB_PLUGIN = 2 } gc_turb_source;
@@ -19,6 +20,7 @@ typedef struct gc_conf {
     double rate_hz;                /* [motion] rate_hz, Hz */
     bool thread;                   /* [motion] thread */
     gc_turb_source turb_source;    /* [turbulence] source */
+    gc_turb_params turb;           /* [turbulence] the plugin's own field (used when source = plugin) */
     gc_augment_params augment;     /* [augmentation] */
     gc_washout_params washout;     /* [washout] (tilt rate in rad/s here, deg/s in the file) */
     double base_joints_m[GC_LEGS][3], top_joints_m[GC_LEGS][3]; /* [platform] */

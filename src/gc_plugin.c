@@ -9,6 +9,7 @@
 #include "gc_err.h"
 #include "gc_hexapod.h"
 #include "gc_limiter.h"
+#include "gc_turb.h"
 #include "gc_washout.h"
 
 #define FK_MAX_ITER 8     /* warm-started Newton needs 1-3 */
@@ -24,6 +25,8 @@ struct gustcue_plugin {
     gc_augment augment;
     gc_hexapod hexapod;
     gc_limiter limiter;
+    gc_turb *turb;            /* the plugin's own turbulence ([turbulence] source = plugin), or NULL */
+    double since_input_s;     /* motion time since the held input's host frame, s */
     gustcue_frame_in in;      /* latest valid input, held between host frames */
     gc_pose desired;          /* chain output before limiting */
     gc_pose commanded;        /* after limiting */
@@ -92,6 +95,8 @@ gustcue_plugin *gc_plugin_create(const char *conf_path, char *err, size_t err_le
     gc_hexapod_ik(&p->hexapod, &p->commanded, neutral_m);
     if (gc_limiter_init(&p->limiter, &c->legs, p->step_s, neutral_m, sub, sizeof sub) != 0)
         goto fail_sub;
+    if (c->turb_source == GC_TURB_PLUGIN && !(p->turb = gc_turb_create(&c->turb, sub, sizeof sub)))
+        goto fail_sub;
     level_flight(&p->in);
     memcpy(p->out.leg_m, neutral_m, sizeof neutral_m);
     p->out.state = GUSTCUE_STATE_ACTIVE;
@@ -105,6 +110,8 @@ fail:
 
 void gc_plugin_destroy(gustcue_plugin *p)
 {
+    if (p)
+        gc_turb_destroy(p->turb);
     free(p);
 }
 
@@ -119,12 +126,30 @@ double gc_plugin_step_s(const gustcue_plugin *p)
     return p->step_s;
 }
 
+/* The gust input T2 (w_G, m/s) of this step; with the plugin's own turbulence also T1 into the output:
+ * the probe moves on from the held input's position with its velocity between host frames. */
+static double gust_step(gustcue_plugin *p)
+{
+    gustcue_frame_out *o = &p->out;
+    double w_G_mps = 0.0;
+    if (p->conf.turb_source == GC_TURB_HOST) {
+        w_G_mps = p->in.host_gust_B[2];
+    } else if (p->turb) {
+        double pos_m[3];
+        for (int i = 0; i < 3; i++)
+            pos_m[i] = p->in.pos_I[i] + p->in.vel_I[i] * p->since_input_s;
+        gc_turb_gusts(p->turb, pos_m, p->in.vel_I, p->in.euler, o->gust_B);
+        w_G_mps = o->gust_B[2]; /* [augmentation] input = w: T2 is the vertical gust alone */
+    }
+    p->since_input_s += p->step_s;
+    return (p->in.flags & GUSTCUE_IN_ON_GROUND) ? 0.0 : w_G_mps;
+}
+
 /* Runs the washout and the augmentation one step from the held input into p->desired and p->out. */
 static uint32_t chain_step(gustcue_plugin *p)
 {
     gustcue_frame_out *o = &p->out;
-    const int gust_on = p->conf.turb_source == GC_TURB_HOST && !(p->in.flags & GUSTCUE_IN_ON_GROUND);
-    const double w_G_mps = gust_on ? p->in.host_gust_B[2] : 0.0;
+    const double w_G_mps = gust_step(p);
     gc_washout_step(&p->washout, p->in.f_pilot_B, p->in.omega_B, o->S_I1, o->beta_S);
     gc_augment_step(&p->augment, w_G_mps, o->a_aug_I, o->S_I2);
     for (int i = 0; i < 3; i++) {
@@ -199,11 +224,15 @@ int gc_plugin_frame(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame
     int run_chain = 0;
     if (input_valid(in)) {
         p->in = *in;
+        p->since_input_s = 0.0;
         dt_s = in->dt_s;
         p->last_dt_s = dt_s;
         run_chain = !(in->flags & GUSTCUE_IN_PAUSED);
-        if (in->flags & GUSTCUE_IN_RESET)
+        if (in->flags & GUSTCUE_IN_RESET) {
             reset_chain(p);
+            if (p->turb)
+                gc_turb_enter(p->turb, in->pos_I, in->vel_I); /* a reposition: fly on from here */
+        }
     } else {
         /* Ignored: the chain does not advance; the legs keep obeying their limits over the frame. */
         faults |= GUSTCUE_FAULT_INPUT;
@@ -221,6 +250,10 @@ int gc_plugin_frame(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame
             p->out.faults = step_faults;
             p->observer(p->observer_user, &p->out);
         }
+    }
+    if (p->turb) {
+        const gc_turb_state ts = gc_turb_state_now(p->turb);
+        faults |= ts == GC_TURB_PENDING ? GUSTCUE_FAULT_TURB_PENDING : ts == GC_TURB_FAILED ? GUSTCUE_FAULT_TURB_FAILED : 0u;
     }
     p->out.faults = faults;
     *out = p->out;

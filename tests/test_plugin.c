@@ -66,13 +66,13 @@ static int teardown(void **state)
     return 0;
 }
 
-/* Writes a copy of plugin.conf with "key = value" replaced inside [section]; returns its path. */
-static const char *conf_with(fixture *f, const char *section, const char *key, const char *value)
+/* Writes a copy of base with "key = value" replaced inside [section]; returns its path. */
+static const char *conf_edit(fixture *f, const char *base, const char *section, const char *key, const char *value)
 {
     static char paths[32][128]; /* test-only scratch: paths outlive the call */
     char *path = paths[f->n_conf++ % 32];
     snprintf(path, 128, "%s/conf%d.conf", f->tmp_dir, f->n_conf);
-    FILE *in = fopen("plugin.conf", "r"), *out = fopen(path, "w");
+    FILE *in = fopen(base, "r"), *out = fopen(path, "w");
     assert_non_null(in);
     assert_non_null(out);
     char line[512], cur[64] = "";
@@ -93,6 +93,20 @@ static const char *conf_with(fixture *f, const char *section, const char *key, c
     fclose(out);
     assert_true(replaced);
     return path;
+}
+
+static const char *conf_with(fixture *f, const char *section, const char *key, const char *value)
+{
+    return conf_edit(f, "plugin.conf", section, key, value);
+}
+
+/* plugin.conf with the plugin's own turbulence on a smaller box (4096 x 16 x 16 at 5 m: 20 km, 0.05 s
+ * to generate), generated in create unless background. */
+static const char *conf_plugin_turb(fixture *f, int background)
+{
+    const char *c = conf_with(f, "turbulence", "source", "plugin");
+    c = conf_edit(f, c, "turbulence", "grid", "4096 16 16");
+    return conf_edit(f, c, "turbulence", "background", background ? "true" : "false");
 }
 
 static gustcue_plugin *create(fixture *f, const char *conf)
@@ -477,6 +491,89 @@ static void test_sustained_specific_force_offset(void **state)
     }
 }
 
+/* ---- the plugin's own turbulence ---------------------------------------------------------------- */
+
+/* source = plugin: T1 comes out in gust_B, its w_G drives S_I2, S_I1 is bit-identical to a run with
+ * no turbulence, two instances give the same gusts, and a RESET re-enters the field like a new start. */
+static void test_plugin_turbulence(void **state)
+{
+    fixture *f = *state;
+    const char *conf = conf_plugin_turb(f, 0);
+    gustcue_plugin *a = create(f, conf), *b = create(f, conf);
+    gustcue_plugin *off = create(f, conf_with(f, "turbulence", "source", "off"));
+    gustcue_frame_in in;
+    gustcue_frame_out oa, ob, ooff;
+    double w_ms = 0.0, q_ms = 0.0, s2_ms = 0.0;
+    const int n = 20000; /* 40 s at 205.8 m/s: 8 km */
+    for (int k = 0; k < n; k++) {
+        manoeuvre(&in, k * DT_S, 0.0);
+        in.pos_I[0] = 205.8 * k * DT_S;
+        in.pos_I[2] = -6400.0;
+        assert_int_equal(f->api->frame(a, &in, &oa), GUSTCUE_OK);
+        f->api->frame(b, &in, &ob);
+        f->api->frame(off, &in, &ooff);
+        assert_int_equal(oa.faults & (GUSTCUE_FAULT_TURB_PENDING | GUSTCUE_FAULT_TURB_FAILED), 0);
+        assert_memory_equal(oa.gust_B, ob.gust_B, sizeof oa.gust_B);
+        assert_true(same(oa.S_I1, ooff.S_I1, 3));
+        w_ms += oa.gust_B[2] * oa.gust_B[2] / n;
+        q_ms += oa.gust_B[4] * oa.gust_B[4] / n;
+        s2_ms += oa.S_I2[2] * oa.S_I2[2] / n;
+        assert_true(ooff.S_I2[2] == 0.0);
+    }
+    print_message("plugin turbulence, 40 s: rms w_G %.3f m/s (sigma 2.18), rms q_G %.4f rad/s, rms S_I2_z %.4f m\n",
+                  sqrt(w_ms), sqrt(q_ms), sqrt(s2_ms));
+    assert_true(sqrt(w_ms) > 0.5 && sqrt(w_ms) < 6.0); /* one 8 km line of a sigma = 2.18 m/s field */
+    assert_true(sqrt(q_ms) > 0.0 && sqrt(s2_ms) > 1e-3);
+    /* RESET at some position: afterwards the same gusts as a fresh instance entering there */
+    gustcue_plugin *fresh = create(f, conf);
+    for (int k = 0; k < 3000; k++) {
+        manoeuvre(&in, k * DT_S, 0.0);
+        in.pos_I[0] = 50000.0 + 205.8 * k * DT_S;
+        in.pos_I[2] = -6400.0;
+        in.flags = k == 0 ? GUSTCUE_IN_RESET : 0u;
+        f->api->frame(a, &in, &oa);
+        f->api->frame(fresh, &in, &ob);
+        assert_memory_equal(oa.gust_B, ob.gust_B, sizeof oa.gust_B);
+    }
+    f->api->destroy(a);
+    f->api->destroy(b);
+    f->api->destroy(off);
+    f->api->destroy(fresh);
+}
+
+/* background = true: zero gusts and TURB_PENDING until the field is ready, then gusts. */
+static void test_plugin_turbulence_background(void **state)
+{
+    fixture *f = *state;
+    gustcue_plugin *p = create(f, conf_plugin_turb(f, 1));
+    gustcue_frame_in in;
+    gustcue_frame_out out;
+    int pending = 0, k = 0;
+    for (; k < 100000; k++) {
+        level(&in, k * DT_S, DT_S);
+        in.pos_I[0] = 205.8 * k * DT_S;
+        f->api->frame(p, &in, &out);
+        if (!(out.faults & GUSTCUE_FAULT_TURB_PENDING))
+            break;
+        pending++;
+        for (int i = 0; i < 6; i++)
+            assert_true(out.gust_B[i] == 0.0);
+        usleep(200); /* let the generator run: real frames come every 2 ms */
+    }
+    print_message("field ready after %d pending frames\n", pending);
+    assert_true(k < 100000);
+    assert_int_equal(out.faults & GUSTCUE_FAULT_TURB_FAILED, 0);
+    double w_ms = 0.0;
+    for (int j = 0; j < 2000; j++, k++) {
+        level(&in, k * DT_S, DT_S);
+        in.pos_I[0] = 205.8 * k * DT_S;
+        f->api->frame(p, &in, &out);
+        w_ms += out.gust_B[2] * out.gust_B[2];
+    }
+    assert_true(w_ms > 0.0);
+    f->api->destroy(p);
+}
+
 /* ---- hostile input ---------------------------------------------------------------------------- */
 
 typedef struct fuzz_check {
@@ -530,9 +627,9 @@ static double hostile_value(uint64_t *rng, double scale)
     return scale * (test_uniform(rng) - 0.5);
 }
 
-static void test_one_million_hostile_frames(void **state)
+/* n_frames of random and hostile input through the plugin made from conf, checked at every step. */
+static void run_hostile_frames(const char *conf_path, long n_frames)
 {
-    (void)state;
     fuzz_check c;
     memset(&c, 0, sizeof c);
     gc_conf conf;
@@ -541,7 +638,7 @@ static void test_one_million_hostile_frames(void **state)
     assert_int_equal(gc_hexapod_init(&c.hex, conf.base_joints_m, conf.top_joints_m, conf.neutral_height_m, err,
                                      sizeof err), 0);
     c.lim = conf.legs;
-    gustcue_plugin *p = create_internal("plugin.conf");
+    gustcue_plugin *p = create_internal(conf_path);
     c.step_s = gc_plugin_step_s(p);
     const gc_pose neutral = {{0, 0, 0}, {0, 0, 0}};
     gc_hexapod_ik(&c.hex, &neutral, c.L);
@@ -553,7 +650,7 @@ static void test_one_million_hostile_frames(void **state)
     gustcue_frame_out out;
     level(&in, 0.0, DT_S);
     long rejected = 0;
-    for (long k = 0; k < 1000000; k++) {
+    for (long k = 0; k < n_frames; k++) {
         /* inputs drift as random walks (so the platform really moves and hits its limits), with
          * hostile values mixed in, sign flips, and odd dt values */
         gustcue_frame_in x = in;
@@ -582,17 +679,30 @@ static void test_one_million_hostile_frames(void **state)
             x.flags = (uint32_t)(test_uniform(&rng) * 8.0);
         rejected += gc_plugin_frame(p, &x, &out) == GUSTCUE_ERR_INPUT;
     }
-    print_message("1e6 hostile frames: %ld motion steps, %ld rejected frames, %ld limited steps; legs [%.7f, "
+    print_message("%ld hostile frames: %ld motion steps, %ld rejected frames, %ld limited steps; legs [%.7f, "
                   "%.7f] m, |v| <= %.7f m/s, |a| <= %.5f m/s^2, |IK(pose) - leg| <= %.1e m\n",
-                  c.steps, rejected, c.limited, c.lo, c.hi, c.worst_v, c.worst_a, c.worst_ik);
+                  n_frames, c.steps, rejected, c.limited, c.lo, c.hi, c.worst_v, c.worst_a, c.worst_ik);
     assert_int_equal(c.bad, 0);
     assert_true(c.lo >= c.lim.leg_min_m && c.hi <= c.lim.leg_max_m);
     assert_true(c.worst_v <= c.lim.speed_max_mps);
     assert_true(c.worst_a <= c.lim.accel_max_mps2);
     assert_true(c.worst_ik < 1e-9);
     /* the run exercised rejection, saturation and free motion */
-    assert_true(rejected > 10000 && c.limited > c.steps / 10 && c.limited < c.steps * 9 / 10);
+    assert_true(rejected > n_frames / 100 && c.limited > c.steps / 10 && c.limited < c.steps * 9 / 10);
     gc_plugin_destroy(p);
+}
+
+static void test_one_million_hostile_frames(void **state)
+{
+    (void)state;
+    run_hostile_frames("plugin.conf", 1000000);
+}
+
+/* The same abuse through the plugin's own turbulence (huge positions, odd velocities and attitudes
+ * reach the fly-through). */
+static void test_hostile_frames_plugin_turbulence(void **state)
+{
+    run_hostile_frames(conf_plugin_turb(*state, 0), 200000);
 }
 
 int main(void)
@@ -610,7 +720,10 @@ int main(void)
         cmocka_unit_test(test_reset_starts_afresh),
         cmocka_unit_test(test_ground_and_source_off),
         cmocka_unit_test(test_sustained_specific_force_offset),
+        cmocka_unit_test(test_plugin_turbulence),
+        cmocka_unit_test(test_plugin_turbulence_background),
         cmocka_unit_test(test_one_million_hostile_frames),
+        cmocka_unit_test(test_hostile_frames_plugin_turbulence),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

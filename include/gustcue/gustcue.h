@@ -108,6 +108,9 @@ enum gustcue_state {
 #define GUSTCUE_FAULT_LIMITED  (1u << 2) /* at least one leg was limited (length, speed or acceleration) */
 #define GUSTCUE_FAULT_FK       (1u << 3) /* forward kinematics did not converge; pose is approximate */
 #define GUSTCUE_FAULT_INTERNAL (1u << 4) /* a non-finite internal value was caught; the chain was reset */
+#define GUSTCUE_FAULT_TURB_PENDING (1u << 5) /* source = plugin: the turbulence field is still being
+                                                generated or loaded; gusts are zero until it is ready */
+#define GUSTCUE_FAULT_TURB_FAILED  (1u << 6) /* source = plugin: the field could not be made; gusts stay 0 */
 
 /* Return codes of frame(): 0 on success, negative on error. */
 #define GUSTCUE_OK          0
