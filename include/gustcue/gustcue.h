@@ -27,6 +27,9 @@
  *                 omega_B --SCALE 1--> Euler-rate transform --> rotational HP --> 1/s --> beta_HP
  *                 scaled f_x, f_y --> tilt low-pass --> asin(./g) --> rate limit --> beta_tilt
  *   augmentation: w_G (T2) --> K/(s+a)^2 --> SCALE 2 --> a_aug_I --> HP FILT 2 --> 1/s^2 --> S_I2
+ *   turbulence:   [turbulence] source = host: T2 = host_gust_B[2]; off: T2 = 0; plugin: the plugin's own
+ *                 frozen von Karman field, flown through at pos_I (advanced with vel_I between host
+ *                 frames), gives T1 in gust_B (for the host's flight equations) and T2 = its w_G.
  *   total:        S_I = S_I1 + S_I2, beta_S = beta_HP + beta_tilt --> hexapod inverse kinematics -->
  *                 actuator-space limiter (leg length, speed, acceleration) --> leg_m.
  *   SCALE 1 acts on f_pilot_B - (0, 0, -g), so the 1 g that g_I adds back cancels exactly and steady
