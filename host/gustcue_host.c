@@ -1,11 +1,13 @@
 /* gustcue-host: a small driver host for the gustcue plugin.
  *
  *   gustcue-host --plugin build/gustcue.so --conf FILE --rate HZ --duration S --input SPEC
- *                --out run.csv [--quiet]
+ *                [--aircraft FILE.ini [--scenario NAME]] [--realtime] --out run.csv [--quiet]
  *
  * Loads the plugin with dlopen() + dlsym(GUSTCUE_API_SYMBOL) (it is never linked), checks the ABI
  * version, create()s one instance, calls frame() once per host frame and destroy()s it; writes every
- * frame's input and output to a CSV (which the replay term reads back) and prints a summary. */
+ * frame's input and output to a CSV (which the replay term reads back) and prints a summary. With
+ * --aircraft the frames come from the host's own block-1 flight equations (host_model.c) instead of
+ * the scripted level flight; --realtime paces the frames on CLOCK_MONOTONIC. */
 #include "host.h"
 
 #include <dlfcn.h>
@@ -15,13 +17,14 @@
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #define PROG "gustcue-host"
 
 typedef struct host_options {
-    const char *plugin, *conf, *input, *out;
+    const char *plugin, *conf, *input, *out, *aircraft, *scenario;
     double rate_hz, duration_s;
-    bool have_duration, quiet, help;
+    bool have_duration, quiet, help, realtime;
 } host_options;
 
 typedef struct host_plugin {
@@ -37,17 +40,27 @@ typedef struct host_stats {
     double s_sum2[3], s_peak[3];       /* S_I1_z, S_I2_z, S_I_z */
     double b_sum2[3], b_peak[3];       /* beta_S phi, theta, psi (rad) */
     double leg_min, leg_max;
+    /* --aircraft */
+    double az_sum2, az_peak;           /* a_pilot_z, m/s^2 */
+    double alt_peak, tas_peak;         /* peak |change| from t = 0, m and m/s */
+    double alt_end, tas_end, t_end;    /* at the last frame flown */
+    /* --realtime */
+    size_t late;                       /* frames that ended after the next frame's deadline */
+    double late_max_s;
 } host_stats;
 
 static void usage(FILE *f)
 {
     fprintf(f,
 "usage: " PROG " --plugin LIB.so --conf FILE [--rate HZ] --duration S [--input SPEC]\n"
-"                    [--out FILE.csv|-] [--quiet]\n"
+"                    [--aircraft FILE.ini [--scenario NAME]] [--realtime] [--out FILE.csv|-]\n"
+"                    [--quiet]\n"
 "       " PROG " --help\n"
 "\n"
 "Loads the gustcue plugin LIB.so with dlopen(), creates it from the INI file FILE and flies it for\n"
 "S seconds at HZ host frames per second (frame k at t_s = k/HZ, dt_s = 1/HZ), one frame() per frame.\n"
+"Without --aircraft the frames are scripted level flight plus the --input terms; with --aircraft they\n"
+"come from the host's own flight equations (block 1 of the paper's Fig. 4), see below.\n"
 "\n"
 "options (also accepted as --option=VALUE):\n"
 "  --plugin LIB.so   the plugin library (required; a name without '/' is taken from the current\n"
@@ -58,6 +71,17 @@ static void usage(FILE *f)
 "                    defaults to the whole file and otherwise limits the run to rows with\n"
 "                    t_s - t_s(first row) < S)\n"
 "  --input SPEC      what the aircraft does (default level); see below\n"
+"  --aircraft FILE.ini  fly the host's block-1 flight model of this aircraft file (e.g.\n"
+"                    data/b747-cruise.ini), trimmed in straight and level flight at the file's\n"
+"                    altitude and true airspeed; see below\n"
+"  --scenario NAME   what block 1 does (needs --aircraft; default level): level, gust-step:W_MPS or\n"
+"                    pilot-doublet[:AMP_DEG]; see below\n"
+"  --realtime        pace the frames in real time: frame k+1 starts at the absolute deadline\n"
+"                    start + (its t_s - the first t_s) on CLOCK_MONOTONIC (clock_nanosleep,\n"
+"                    TIMER_ABSTIME, so no drift builds up), and the run ends one frame after the last\n"
+"                    frame's start; a frame that ends after the next deadline is counted as late in\n"
+"                    the summary and the next one starts at once. Without it the frames run as fast\n"
+"                    as possible. The simulated time and every output are the same either way.\n"
 "  --out FILE.csv    write one CSV row per frame ('-' is stdout; without --out no CSV is written)\n"
 "  --quiet           no summary on stderr\n"
 "  --help, -h        this text\n"
@@ -87,13 +111,62 @@ static void usage(FILE *f)
 "      pos_I and vel_I keep the level-flight values)\n"
 "example: --input 'turb:2.18:7+step:fz:-2.0:20+step:fz:2.0:23'\n"
 "\n"
+"--aircraft: block 1 is the nonlinear 6-DOF flight model of the aircraft file (gc_flight: CVODE,\n"
+"rtol 1e-8, atol 1e-10, at most 500 internal steps a frame), trimmed at t = 0 at the file's\n"
+"condition (wings level, heading north, pos_I = (0, 0, -altitude)). Every frame k (host time\n"
+"t = k/HZ) holds the controls (trim plus the scenario's input at t) and the gust T1 over the\n"
+"interval that ends at frame k, integrates block 1 over it (frame 0 is the trim point itself,\n"
+"nothing integrated) and gives the plugin the model's t_s, f_pilot_B (the specific force at the\n"
+"pilot station), omega_B, euler, pos_I, vel_I and tas_mps, with dt_s = 1/HZ. Trimmed level flight\n"
+"is at theta = alpha (trim), so the plugin sees the pitched 1 g, f_pilot_B = (g sin theta, 0,\n"
+"-g cos theta), and its tilt coordination takes up the pitch in the first seconds. The gusts:\n"
+"  T1 (block 1)  = the plugin's gust_B of the previous frame (its own turbulence, non-zero only\n"
+"                  with [turbulence] source = plugin) + the host-side gust;\n"
+"  host_gust_B   = the host-side gust (the scenario's gust plus the --input gust terms ug vg wg pg\n"
+"                  qg rg and turb, whose Dryden filter flies at the model's TAS), which a plugin with\n"
+"                  source = host takes as T2.\n"
+"With --aircraft the --input terms that set f_pilot_B, omega_B, euler or tas (step/sine on fx fy fz\n"
+"p q r phi theta psi tas) and replay are refused: the model supplies them. The gust terms and the\n"
+"flag terms pause, reset and ground still work (the flags go to the plugin; block 1 keeps flying).\n"
+"\n"
+"--scenario (the scenario's inputs start at t = 1 s):\n"
+"  level                 controls fixed at trim; turbulence only from the plugin's T1 (source =\n"
+"                        plugin) and the --input gust terms\n"
+"  gust-step:W_MPS       a step vertical gust of W m/s from t = 1 s on (gustcue's convention: w_G > 0\n"
+"                        is a downdraft, which pushes the cockpit down, a_pilot_z > 0), applied to\n"
+"                        block 1 and passed as host_gust_B[2]; controls at trim; no other host gust\n"
+"                        (--input gust terms are refused); the plugin's T1 is still added to block 1\n"
+"  pilot-doublet[:AMP_DEG]  an elevator doublet about trim: +AMP (default 2 deg) for 1 <= t < 2 s,\n"
+"                        -AMP for 2 <= t < 3 s, then trim; still air: no T1 from the plugin, no\n"
+"                        host gust (--input gust terms are refused). A plugin with source = plugin\n"
+"                        still drives its own augmentation from its own field.\n"
+"\n"
 "CSV columns: t_s,dt_s,f_pilot_B_x..z,omega_B_p..r,euler_phi..psi,pos_I_n..d,vel_I_n..d,tas_mps,\n"
 "host_gust_B_u..r,flags, then gust_B_u..r,a_aug_I_x..z,S_I1_x..z,S_I2_x..z,S_I_x..z,\n"
 "beta_S_phi..psi,leg_1_m..leg_6_m,state,faults,rc (%%.17g, so a run's CSV replays exactly).\n"
+"With --aircraft these follow, the block-1 numbers of the frame:\n"
+"  model_u_mps,model_v_mps,model_w_mps       body velocity after the frame's integration, m/s\n"
+"  model_p_radps,model_q_radps,model_r_radps body rates, rad/s\n"
+"  model_phi_rad,model_theta_rad,model_psi_rad  Euler angles, rad\n"
+"  model_n_m,model_e_m,model_d_m             c.g. position, NED, m\n"
+"  alpha_rad,beta_rad,model_tas_mps          air-relative angle of attack, sideslip, rad; TAS, m/s\n"
+"  f_pilot_x_mps2,f_pilot_y_mps2,f_pilot_z_mps2  specific force at the pilot station, F_B, m/s^2\n"
+"  a_pilot_x_mps2,a_pilot_y_mps2,a_pilot_z_mps2  acceleration there, a = f + g_B, F_B, m/s^2\n"
+"  gust_u_mps,gust_v_mps,gust_w_mps,gust_p_radps,gust_q_radps,gust_r_radps  the gust T1 applied to\n"
+"                                            block 1 over the frame, F_B, m/s and rad/s\n"
+"  de_rad                                    elevator, rad (trailing edge down positive)\n"
+"A run with --aircraft replays without --aircraft (replay:FILE.csv takes its input columns and\n"
+"ignores the block-1 ones) to the same plugin outputs.\n"
+"\n"
+"summary (stderr, unless --quiet): frames, rc != 0, rms and peak of S_I1_z, S_I2_z, S_I_z and\n"
+"beta_S, leg range, LIMITED frames; with --aircraft the trim (alpha, elevator, thrust), the altitude\n"
+"and TAS change over the run and the rms a_pilot_z; with --realtime the late frames.\n"
 "\n"
 "exit status: 0 run completed (frames with rc != 0 are counted in the summary), 1 plugin could not\n"
-"be loaded or created (its message is printed) or the CSV could not be written, 2 usage error\n"
-"(bad option, SPEC or replay file, or an --out file that cannot be created).\n");
+"be loaded or created (its message is printed), the CSV could not be written, or block 1 could not\n"
+"be trimmed or failed to integrate (the run stops at that frame), 2 usage error (bad option, SPEC,\n"
+"--scenario, replay or aircraft file, --scenario without --aircraft, an --input term refused with\n"
+"--aircraft, or an --out file that cannot be created).\n");
 }
 
 __attribute__((format(printf, 1, 2)))
@@ -124,7 +197,12 @@ static int parse_args(int argc, char **argv, host_options *o)
             o->quiet = true;
             continue;
         }
-        static const char *const valued[] = { "--plugin", "--conf", "--rate", "--duration", "--input", "--out" };
+        if (strcmp(arg, "--realtime") == 0) {
+            o->realtime = true;
+            continue;
+        }
+        static const char *const valued[] = { "--plugin", "--conf", "--rate", "--duration", "--input", "--out",
+                                              "--aircraft", "--scenario" };
         size_t which = sizeof valued / sizeof valued[0];
         const char *val = NULL;
         for (size_t v = 0; v < sizeof valued / sizeof valued[0]; v++) {
@@ -159,6 +237,8 @@ static int parse_args(int argc, char **argv, host_options *o)
             break;
         case 4: o->input = val; break;
         case 5: o->out = val; break;
+        case 6: o->aircraft = val; break;
+        case 7: o->scenario = val; break;
         default: break;
         }
     }
@@ -168,6 +248,11 @@ static int parse_args(int argc, char **argv, host_options *o)
         return usage_error("--conf FILE is required");
     if (o->out != NULL && *o->out == '\0')
         return usage_error("--out: empty file name (use '-' for stdout)");
+    if (o->aircraft != NULL && *o->aircraft == '\0')
+        return usage_error("--aircraft: empty file name");
+    if (o->scenario != NULL && o->aircraft == NULL)
+        return usage_error("--scenario '%s' needs --aircraft FILE.ini (the scenarios fly the host's own "
+                           "flight model)", o->scenario);
     if (o->have_duration && o->duration_s * o->rate_hz > 1e9)
         return usage_error("--duration %g s at %g Hz is more than 1e9 frames", o->duration_s, o->rate_hz);
     return -1;
@@ -268,11 +353,30 @@ static void stats_add(host_stats *st, const gustcue_frame_out *out, int rc, size
     }
 }
 
-static void stats_print(const host_stats *st, const host_options *o, const char *version)
+/* Block-1 numbers of a frame flown. */
+static void stats_add_model(host_stats *st, const host_model *m)
+{
+    const gc_flight_out *o = &m->out;
+    acc(&st->az_sum2, &st->az_peak, o->a_pilot_B[2]);
+    st->alt_end = -o->pos_I[2];
+    st->tas_end = o->tas_mps;
+    st->t_end = o->t_s;
+    double dh = fabs(st->alt_end - m->alt0_m), dv = fabs(st->tas_end - m->tas0_mps);
+    if (dh > st->alt_peak || isnan(dh))
+        st->alt_peak = dh;
+    if (dv > st->tas_peak || isnan(dv))
+        st->tas_peak = dv;
+}
+
+static void stats_print(const host_stats *st, const host_options *o, const char *version, const host_model *m,
+                        const host_scenario *scn)
 {
     const double n = st->frames > 0 ? (double)st->frames : 1.0, deg = 180.0 / M_PI;
-    fprintf(stderr, PROG ": plugin %s, %zu frames at %g Hz, input '%s'\n", version, st->frames,
-            o->rate_hz, o->input);
+    fprintf(stderr, PROG ": plugin %s, %zu frames at %g Hz, input '%s'", version, st->frames, o->rate_hz,
+            o->input);
+    if (m != NULL)
+        fprintf(stderr, ", aircraft %s, scenario '%s'", o->aircraft, scn->text);
+    fputc('\n', stderr);
     fprintf(stderr, "  frames with rc != 0: %zu", st->rc_bad);
     if (st->rc_bad > 0)
         fprintf(stderr, " (first: frame %zu, rc %d: %s)", st->first_bad, st->first_bad_rc,
@@ -293,6 +397,59 @@ static void stats_print(const host_stats *st, const host_options *o, const char 
         fprintf(stderr, "   (INPUT %zu, OVERRUN %zu, FK %zu, INTERNAL %zu)", st->fault_input,
                 st->fault_overrun, st->fault_fk, st->fault_internal);
     fputc('\n', stderr);
+    if (m != NULL) {
+        long steps, rhs;
+        host_model_stats(m, &steps, &rhs);
+        fprintf(stderr, "  block 1: %s, trimmed at %.1f m, %.3f m/s: alpha %.6f deg, elevator %.6f deg, "
+                "thrust %.1f N (residual %.3g)\n", m->ac.name[0] ? m->ac.name : m->path, m->alt0_m,
+                m->tas0_mps, m->trim_alpha_rad * deg, m->trim.de_rad * deg, m->trim.thrust_N, m->trim_residual);
+        if (st->frames > 0) {
+            fprintf(stderr, "  block 1 from t = 0 to %.6g s: altitude change %+.6f m (peak |.| %.6f m), TAS change "
+                    "%+.6f m/s (peak |.| %.6f m/s)\n", st->t_end, st->alt_end - m->alt0_m, st->alt_peak,
+                    st->tas_end - m->tas0_mps, st->tas_peak);
+            fprintf(stderr, "  a_pilot_z    rms %10.6f m/s^2  peak |.| %10.6f m/s^2\n", sqrt(st->az_sum2 / n),
+                    st->az_peak);
+        }
+        fprintf(stderr, "  block 1 integrator: %ld CVODE steps, %ld right-hand-side evaluations\n", steps, rhs);
+    }
+    if (o->realtime)
+        fprintf(stderr, "  real time: %zu frame%s late (worst by %.3f ms)\n", st->late, st->late == 1 ? "" : "s",
+                st->late_max_s * 1e3);
+}
+
+/* ---- real-time pacing ---------------------------------------------------------------------------- */
+
+static struct timespec ts_add(struct timespec t, double s)
+{
+    double whole = floor(s);
+    t.tv_sec += (time_t)whole;
+    t.tv_nsec += (long)((s - whole) * 1e9);
+    while (t.tv_nsec >= 1000000000L) {
+        t.tv_nsec -= 1000000000L;
+        t.tv_sec++;
+    }
+    return t;
+}
+
+static double ts_diff(struct timespec a, struct timespec b)
+{
+    return (double)(a.tv_sec - b.tv_sec) + (double)(a.tv_nsec - b.tv_nsec) * 1e-9;
+}
+
+/* Waits until start + elapsed_s on CLOCK_MONOTONIC (absolute, so no drift builds up). Returns how
+ * late the caller already was, s (0 when it was on time). */
+static double pace_until(struct timespec start, double elapsed_s)
+{
+    if (!(elapsed_s >= 0.0) || !isfinite(elapsed_s) || elapsed_s > 1e9)
+        return 0.0;
+    struct timespec deadline = ts_add(start, elapsed_s), now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    double late = ts_diff(now, deadline);
+    if (late > 0.0)
+        return late;
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &deadline, NULL) == EINTR)
+        ;
+    return 0.0;
 }
 
 int main(int argc, char **argv)
@@ -307,10 +464,24 @@ int main(int argc, char **argv)
         return rc;
 
     char err[1024] = "";
+    host_scenario scn;
+    if (host_scenario_parse(&scn, opt.scenario != NULL ? opt.scenario : "level", err, sizeof err) != 0)
+        return usage_error("%s", err);
     host_input hi;
     if (host_input_parse(&hi, opt.input, opt.rate_hz, err, sizeof err) != 0) {
         host_input_free(&hi);
         return usage_error("%s", err);
+    }
+    if (opt.aircraft != NULL) {
+        char why[256];
+        if (opt.scenario != NULL && scn.kind != HOST_SCENARIO_LEVEL)
+            snprintf(why, sizeof why, "--scenario %s", scn.text);
+        else
+            snprintf(why, sizeof why, "--aircraft");
+        if (host_input_check_model(&hi, host_scenario_host_gust(&scn), why, err, sizeof err) != 0) {
+            host_input_free(&hi);
+            return usage_error("%s", err);
+        }
     }
     if (!hi.has_replay && !opt.have_duration) {
         host_input_free(&hi);
@@ -322,10 +493,28 @@ int main(int argc, char **argv)
         fprintf(stderr, PROG ": note: replay:%s ends before --duration %g s; running its %zu rows\n",
                 hi.replay.path, opt.duration_s, nframes);
 
+    /* Block 1: loaded and trimmed before the plugin, so that a bad aircraft file is a usage error. */
+    host_model model;
+    host_model *mp = NULL;
+    if (opt.aircraft != NULL) {
+        int mrc = host_model_create(&model, opt.aircraft, err, sizeof err);
+        if (mrc != 0) {
+            host_model_destroy(&model);
+            host_input_free(&hi);
+            if (mrc == -1)
+                return usage_error("%s", err);
+            fprintf(stderr, PROG ": %s\n", err);
+            return HOST_EXIT_PLUGIN;
+        }
+        mp = &model;
+    }
+
     host_plugin hp;
     if (plugin_load(&hp, opt.plugin, err, sizeof err) != 0) {
         fprintf(stderr, PROG ": %s\n", err);
         plugin_unload(&hp);
+        if (mp != NULL)
+            host_model_destroy(mp);
         host_input_free(&hi);
         return HOST_EXIT_PLUGIN;
     }
@@ -335,6 +524,8 @@ int main(int argc, char **argv)
     if (hp.inst == NULL) {
         fprintf(stderr, PROG ": plugin create failed: %s\n", err[0] ? err : "(the plugin gave no message)");
         plugin_unload(&hp);
+        if (mp != NULL)
+            host_model_destroy(mp);
         host_input_free(&hi);
         return HOST_EXIT_PLUGIN;
     }
@@ -346,6 +537,8 @@ int main(int argc, char **argv)
         if (csv == NULL) {
             int e = errno;
             plugin_unload(&hp);
+            if (mp != NULL)
+                host_model_destroy(mp);
             host_input_free(&hi);
             return usage_error("--out: cannot create '%s': %s", opt.out, strerror(e));
         }
@@ -354,7 +547,7 @@ int main(int argc, char **argv)
     }
 
     int status = HOST_EXIT_OK;
-    if (csv != NULL && host_csv_header(csv) != 0)
+    if (csv != NULL && host_csv_header(csv, mp != NULL) != 0)
         status = HOST_EXIT_PLUGIN;
 
     /* The frame loop: no allocation, no I/O other than the buffered CSV row. */
@@ -362,14 +555,67 @@ int main(int argc, char **argv)
     stats_init(&st);
     gustcue_frame_in in;
     gustcue_frame_out out;
+    double plugin_T1[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0}; /* the plugin's gust_B of the previous frame */
+    const double dt_s = 1.0 / opt.rate_hz;
+    host_model_row mrow;
+    memset(&mrow, 0, sizeof mrow);
+    struct timespec start;
+    clock_gettime(CLOCK_MONOTONIC, &start);
     for (size_t k = 0; k < nframes && status == HOST_EXIT_OK; k++) {
-        host_input_frame(&hi, k, &in);
+        if (mp == NULL) {
+            host_input_frame(&hi, k, &in);
+        } else {
+            /* The host side of the frame: the flag terms and the host's gust (the --input gust terms,
+             * their Dryden filter at the model's latest TAS, plus the scenario's gust). */
+            const double t_s = (double)k / opt.rate_hz;
+            gustcue_frame_in hin;
+            memset(&hin, 0, sizeof hin);
+            hin.t_s = t_s;
+            hin.dt_s = dt_s;
+            hin.tas_mps = mp->out.tas_mps;
+            host_input_apply(&hi, &hin);
+            double host_gust[6], T1[6];
+            host_scenario_gust(&scn, t_s, host_gust);
+            const bool with_plugin = host_scenario_plugin_gust(&scn);
+            for (int i = 0; i < 6; i++) {
+                host_gust[i] += hin.host_gust_B[i];
+                T1[i] = host_gust[i] + (with_plugin ? plugin_T1[i] : 0.0);
+            }
+            if (host_model_frame(mp, &scn, k, t_s, T1) != 0) {
+                fprintf(stderr, PROG ": block 1: the integration from t = %.17g s to %.17g s (frame %zu) "
+                        "failed with CVODE flag %d; the run stops there\n", mp->out.t_s, t_s, k, mp->fail_rc);
+                status = HOST_EXIT_PLUGIN;
+                break;
+            }
+            memset(&in, 0, sizeof in);
+            host_model_frame_in(mp, dt_s, &in);
+            memcpy(in.host_gust_B, host_gust, sizeof in.host_gust_B);
+            in.flags = hin.flags;
+            host_model_row_get(mp, &mrow);
+            stats_add_model(&st, mp);
+        }
         memset(&out, 0, sizeof out);
         int frc = hp.api->frame(hp.inst, &in, &out);
         stats_add(&st, &out, frc, k);
-        if (csv != NULL && host_csv_row(csv, &in, &out, frc) != 0)
+        if (mp != NULL) {
+            bool finite = true;
+            for (int i = 0; i < 6; i++)
+                finite = finite && isfinite(out.gust_B[i]);
+            for (int i = 0; i < 6; i++)
+                plugin_T1[i] = finite ? out.gust_B[i] : 0.0;
+        }
+        if (csv != NULL && host_csv_row(csv, &in, &out, frc, mp != NULL ? &mrow : NULL) != 0)
             status = HOST_EXIT_PLUGIN;
+        if (opt.realtime) {
+            double late = pace_until(start, host_input_elapsed(&hi, k + 1));
+            if (late > 0.0) {
+                st.late++;
+                if (late > st.late_max_s)
+                    st.late_max_s = late;
+            }
+        }
     }
+    bool model_failed = mp != NULL && mp->fail_rc != 0;
 
     /* The version string lives in the plugin: copy it before dlclose(). */
     char version[64];
@@ -382,14 +628,16 @@ int main(int argc, char **argv)
             e = errno ? errno : EIO;
         if (csv != stdout && fclose(csv) != 0 && e == 0)
             e = errno ? errno : EIO;
-        if (e != 0 || status != HOST_EXIT_OK) {
+        if (e != 0 || (status != HOST_EXIT_OK && !model_failed)) {
             fprintf(stderr, PROG ": writing '%s' failed: %s\n", opt.out, strerror(e ? e : EIO));
             status = HOST_EXIT_PLUGIN;
         }
     }
     free(csv_buf);
     if (!opt.quiet)
-        stats_print(&st, &opt, version);
+        stats_print(&st, &opt, version, mp, &scn);
+    if (mp != NULL)
+        host_model_destroy(mp);
     host_input_free(&hi);
     return status;
 }

@@ -1,8 +1,9 @@
 /* gustcue-host internals: the driver host that dlopen()s gustcue.so and flies it through a scripted or
- * replayed input. Split into host_input.c (the --input SPEC: terms, host turbulence, replay reader),
- * host_csv.c (the run CSV columns and writer) and gustcue_host.c (command line, plugin loading, the
- * frame loop and the summary). There is no global mutable state: everything lives in the structs below
- * and is passed around explicitly. */
+ * replayed input, or through its own block-1 flight model. Split into host_input.c (the --input SPEC:
+ * terms, host turbulence, replay reader), host_model.c (--aircraft: the block-1 flight equations and
+ * the --scenario inputs), host_csv.c (the run CSV columns and writer) and gustcue_host.c (command line,
+ * plugin loading, the frame loop, real-time pacing and the summary). There is no global mutable state:
+ * everything lives in the structs below and is passed around explicitly. */
 #ifndef GUSTCUE_HOST_H
 #define GUSTCUE_HOST_H
 
@@ -11,12 +12,14 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "gc_flight.h"
 #include "gustcue/gustcue.h"
 
 /* Exit statuses. */
 #define HOST_EXIT_OK     0 /* the run completed */
-#define HOST_EXIT_PLUGIN 1 /* the plugin could not be loaded or created, or the CSV could not be written */
-#define HOST_EXIT_USAGE  2 /* bad command line, --input SPEC or replay file */
+#define HOST_EXIT_PLUGIN 1 /* the plugin could not be loaded or created, the CSV could not be written, or
+                              block 1 (--aircraft) could not be trimmed or failed to integrate */
+#define HOST_EXIT_USAGE  2 /* bad command line, --input SPEC, --scenario, replay or aircraft file */
 
 /* Steady level flight, the default frame: 400 kt true airspeed northbound at 21,000 ft. */
 #define HOST_TAS_MPS   205.8
@@ -49,10 +52,31 @@ size_t host_in_columns(const host_column **cols);
  * state, faults and rc follow them. */
 size_t host_out_columns(const host_column **cols);
 
-/* Writes the header line. Returns 0, or -1 on a write error. */
-int host_csv_header(FILE *f);
-/* Writes one row (%.17g for every double so values round-trip). Returns 0, or -1 on a write error. */
-int host_csv_row(FILE *f, const gustcue_frame_in *in, const gustcue_frame_out *out, int rc);
+/* With --aircraft each row also carries the block-1 numbers of the frame (after state, faults, rc):
+ * the state after the frame's integration, alpha, beta, the pilot-station specific force and heave
+ * acceleration, the gust T1 applied to block 1 over the frame and the elevator. */
+typedef struct host_model_row {
+    double vel_B[3];      /* u, v, w, m/s */
+    double omega_B[3];    /* p, q, r, rad/s */
+    double euler[3];      /* phi, theta, psi, rad */
+    double pos_I[3];      /* north, east, down, m */
+    double alpha_rad, beta_rad, tas_mps;
+    double f_pilot_B[3];  /* specific force at the pilot station, F_B, m/s^2 */
+    double a_pilot_B[3];  /* acceleration at the pilot station, F_B, m/s^2 (f + g_B) */
+    double gust_B[6];     /* T1 applied to block 1 over the frame: u, v, w (m/s), p, q, r (rad/s) */
+    double de_rad;        /* elevator */
+} host_model_row;
+
+/* The 28 double block-1 columns (model_u_mps ... de_rad) in CSV order, offsets into host_model_row. */
+size_t host_model_columns(const host_column **cols);
+
+/* Writes the header line (with the block-1 columns when model is true). Returns 0, or -1 on a write
+ * error. */
+int host_csv_header(FILE *f, bool model);
+/* Writes one row (%.17g for every double so values round-trip), with the block-1 columns when m is not
+ * NULL. Returns 0, or -1 on a write error. */
+int host_csv_row(FILE *f, const gustcue_frame_in *in, const gustcue_frame_out *out, int rc,
+                 const host_model_row *m);
 
 /* ---- the --input SPEC (host_input.c) ---------------------------------------------------------- */
 
@@ -87,6 +111,7 @@ typedef struct host_term {
     double amp, w, t0, t1; /* step/sine amplitude and rad/s; start (and pause end) time, s */
     bool fired;            /* reset: already applied */
     host_turb turb;
+    size_t text_off, text_len; /* the term's text in host_input.spec (for messages) */
 } host_term;
 
 /* A replay file loaded into memory before the run: one complete gustcue_frame_in per row. */
@@ -112,8 +137,18 @@ int host_input_parse(host_input *hi, const char *spec, double rate_hz, char *err
  * rows (the whole file, or the rows with t - t_first < duration_s when have_duration). *truncated is
  * set when --duration asked for more than the replay file holds. */
 size_t host_input_frames(const host_input *hi, bool have_duration, double duration_s, bool *truncated);
+/* Host time of frame k since frame 0, s (k may be the number of frames: the end of the run). Without
+ * replay k / rate; with replay the rows' t_s (the end: the last row's t_s + its dt_s, or 1/rate). */
+double host_input_elapsed(const host_input *hi, size_t k);
 /* Fills frame k (0-based; called once per frame, in order). Allocates nothing. */
 void host_input_frame(host_input *hi, size_t k, gustcue_frame_in *in);
+/* Adds the terms to a frame already filled in (its t_s, dt_s and tas_mps are used; called once per
+ * frame, in order): what host_input_frame does after the level-flight (or replay) base. */
+void host_input_apply(host_input *hi, gustcue_frame_in *in);
+/* With --aircraft the model supplies the motion: refuses (-1 with a message naming the term) a replay
+ * term and step/sine terms on f, omega, euler or tas; with allow_gust false also the gust terms (turb,
+ * step/sine on ug vg wg pg qg rg), saying why ("--scenario NAME") in the message. */
+int host_input_check_model(const host_input *hi, bool allow_gust, const char *why, char *err, size_t err_len);
 void host_input_free(host_input *hi);
 
 /* Steady level flight at time t_s. */
@@ -123,5 +158,65 @@ void host_level_flight(double t_s, double dt_s, gustcue_frame_in *in);
 void host_turb_init(host_turb *tb, double sigma_mps, uint64_t seed);
 /* Advances by dt_s (not on the first call) at airspeed v_mps and returns w_G, m/s. */
 double host_turb_step(host_turb *tb, double dt_s, double v_mps);
+
+/* ---- --aircraft and --scenario (host_model.c) -------------------------------------------------- */
+
+typedef enum host_scenario_kind {
+    HOST_SCENARIO_LEVEL,     /* controls at trim; gusts: the plugin's T1 and the --input gust terms */
+    HOST_SCENARIO_GUST_STEP, /* a step vertical gust at HOST_SCENARIO_T0_S; the plugin's T1 on top */
+    HOST_SCENARIO_DOUBLET    /* an elevator doublet about trim, still air */
+} host_scenario_kind;
+
+/* When the scenario inputs start, host time, s. */
+#define HOST_SCENARIO_T0_S 1.0
+/* Default doublet amplitude, deg. */
+#define HOST_DOUBLET_DEG 2.0
+
+typedef struct host_scenario {
+    host_scenario_kind kind;
+    double amp;            /* gust-step: w_G, m/s; doublet: elevator, rad */
+    const char *text;      /* as given */
+} host_scenario;
+
+/* Parses --scenario TEXT. Returns 0, or -1 with a message. */
+int host_scenario_parse(host_scenario *s, const char *text, char *err, size_t err_len);
+/* The scenario's host-side gust at host time t_s (added to the --input gust terms). */
+void host_scenario_gust(const host_scenario *s, double t_s, double gust_B[6]);
+/* Whether the plugin's gust_B of the previous frame is applied to block 1 (not in still air). */
+bool host_scenario_plugin_gust(const host_scenario *s);
+/* Whether --input gust terms may be added (level only: the other scenarios define the gust). */
+bool host_scenario_host_gust(const host_scenario *s);
+
+typedef struct host_model {
+    const char *path;
+    gc_aircraft ac;
+    gc_flight *fl;
+    gc_controls trim;          /* the trim controls (gc_flight_trim) */
+    double trim_alpha_rad, trim_residual;
+    double alt0_m, tas0_mps;   /* at t = 0 (the trim point) */
+    gc_controls ctl;           /* the latest frame's controls */
+    double gust_B[6];          /* the latest frame's T1 */
+    gc_flight_out out;         /* the latest outputs (before frame 0: the trim point in still air) */
+    int fail_rc;               /* the CVODE flag of a failed step, or 0 */
+} host_model;
+
+/* Loads the aircraft file and creates block 1 (trimmed at the file's condition). Returns 0; -1 when
+ * the file cannot be read or is invalid (a usage error), -2 when block 1 cannot be created or trimmed;
+ * err gets the message. */
+int host_model_create(host_model *m, const char *path, char *err, size_t err_len);
+/* Frame k of the run, at host time t_s (= k / rate): the scenario's controls at t_s and the gust T1
+ * are held over the interval that ends at frame k. Frame 0 is the trim point at t = 0 (nothing is
+ * integrated; the outputs are taken with T1); every later frame integrates block 1 from the previous
+ * frame's time to t_s, so the model's time is t_s without round-off drift. Returns 0, or -1 when the
+ * integration failed (the CVODE flag in m->fail_rc; the state is left at the last good point). */
+int host_model_frame(host_model *m, const host_scenario *s, size_t k, double t_s, const double T1[6]);
+/* The plugin's frame input from the latest outputs: t_s, f_pilot_B, omega_B, euler, pos_I, vel_I and
+ * tas_mps, and dt_s as given (host_gust_B and flags are left as they are). */
+void host_model_frame_in(const host_model *m, double dt_s, gustcue_frame_in *in);
+/* The latest frame's block-1 CSV numbers. */
+void host_model_row_get(const host_model *m, host_model_row *row);
+/* Total internal CVODE steps and right-hand-side evaluations. */
+void host_model_stats(const host_model *m, long *steps, long *rhs_evals);
+void host_model_destroy(host_model *m);
 
 #endif

@@ -65,6 +65,39 @@ static const host_column out_cols[] = {
     OUT_COL("leg_6_m", leg_m[5]),
 };
 
+#define MODEL_COL(name, member) { name, offsetof(host_model_row, member) }
+
+static const host_column model_cols[] = {
+    MODEL_COL("model_u_mps", vel_B[0]),
+    MODEL_COL("model_v_mps", vel_B[1]),
+    MODEL_COL("model_w_mps", vel_B[2]),
+    MODEL_COL("model_p_radps", omega_B[0]),
+    MODEL_COL("model_q_radps", omega_B[1]),
+    MODEL_COL("model_r_radps", omega_B[2]),
+    MODEL_COL("model_phi_rad", euler[0]),
+    MODEL_COL("model_theta_rad", euler[1]),
+    MODEL_COL("model_psi_rad", euler[2]),
+    MODEL_COL("model_n_m", pos_I[0]),
+    MODEL_COL("model_e_m", pos_I[1]),
+    MODEL_COL("model_d_m", pos_I[2]),
+    MODEL_COL("alpha_rad", alpha_rad),
+    MODEL_COL("beta_rad", beta_rad),
+    MODEL_COL("model_tas_mps", tas_mps),
+    MODEL_COL("f_pilot_x_mps2", f_pilot_B[0]),
+    MODEL_COL("f_pilot_y_mps2", f_pilot_B[1]),
+    MODEL_COL("f_pilot_z_mps2", f_pilot_B[2]),
+    MODEL_COL("a_pilot_x_mps2", a_pilot_B[0]),
+    MODEL_COL("a_pilot_y_mps2", a_pilot_B[1]),
+    MODEL_COL("a_pilot_z_mps2", a_pilot_B[2]),
+    MODEL_COL("gust_u_mps", gust_B[0]),
+    MODEL_COL("gust_v_mps", gust_B[1]),
+    MODEL_COL("gust_w_mps", gust_B[2]),
+    MODEL_COL("gust_p_radps", gust_B[3]),
+    MODEL_COL("gust_q_radps", gust_B[4]),
+    MODEL_COL("gust_r_radps", gust_B[5]),
+    MODEL_COL("de_rad", de_rad),
+};
+
 size_t host_in_columns(const host_column **cols)
 {
     *cols = in_cols;
@@ -77,6 +110,12 @@ size_t host_out_columns(const host_column **cols)
     return sizeof out_cols / sizeof out_cols[0];
 }
 
+size_t host_model_columns(const host_column **cols)
+{
+    *cols = model_cols;
+    return sizeof model_cols / sizeof model_cols[0];
+}
+
 static double get_double(const void *base, size_t offset)
 {
     double v;
@@ -84,7 +123,7 @@ static double get_double(const void *base, size_t offset)
     return v;
 }
 
-int host_csv_header(FILE *f)
+int host_csv_header(FILE *f, bool model)
 {
     for (size_t i = 0; i < sizeof in_cols / sizeof in_cols[0]; i++)
         if (fprintf(f, "%s,", in_cols[i].name) < 0)
@@ -94,10 +133,17 @@ int host_csv_header(FILE *f)
     for (size_t i = 0; i < sizeof out_cols / sizeof out_cols[0]; i++)
         if (fprintf(f, "%s,", out_cols[i].name) < 0)
             return -1;
-    return fputs("state,faults,rc\n", f) == EOF ? -1 : 0;
+    if (fputs("state,faults,rc", f) == EOF)
+        return -1;
+    if (model)
+        for (size_t i = 0; i < sizeof model_cols / sizeof model_cols[0]; i++)
+            if (fprintf(f, ",%s", model_cols[i].name) < 0)
+                return -1;
+    return fputc('\n', f) == EOF ? -1 : 0;
 }
 
-int host_csv_row(FILE *f, const gustcue_frame_in *in, const gustcue_frame_out *out, int rc)
+int host_csv_row(FILE *f, const gustcue_frame_in *in, const gustcue_frame_out *out, int rc,
+                 const host_model_row *m)
 {
     for (size_t i = 0; i < sizeof in_cols / sizeof in_cols[0]; i++)
         if (fprintf(f, "%.17g,", get_double(in, in_cols[i].offset)) < 0)
@@ -107,5 +153,11 @@ int host_csv_row(FILE *f, const gustcue_frame_in *in, const gustcue_frame_out *o
     for (size_t i = 0; i < sizeof out_cols / sizeof out_cols[0]; i++)
         if (fprintf(f, "%.17g,", get_double(out, out_cols[i].offset)) < 0)
             return -1;
-    return fprintf(f, "%" PRIu32 ",%" PRIu32 ",%d\n", out->state, out->faults, rc) < 0 ? -1 : 0;
+    if (fprintf(f, "%" PRIu32 ",%" PRIu32 ",%d", out->state, out->faults, rc) < 0)
+        return -1;
+    if (m != NULL)
+        for (size_t i = 0; i < sizeof model_cols / sizeof model_cols[0]; i++)
+            if (fprintf(f, ",%.17g", get_double(m, model_cols[i].offset)) < 0)
+                return -1;
+    return fputc('\n', f) == EOF ? -1 : 0;
 }

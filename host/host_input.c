@@ -549,6 +549,8 @@ int host_input_parse(host_input *hi, const char *spec, double rate_hz, char *err
                       i + 1, start);
         else
             rv = parse_term(hi, &hi->terms[i], start, i + 1, err, err_len);
+        hi->terms[i].text_off = (size_t)(start - buf);
+        hi->terms[i].text_len = (size_t)(end - start);
         hi->nterms = i + 1;
         *end = saved;
         start = end + 1;
@@ -577,12 +579,32 @@ size_t host_input_frames(const host_input *hi, bool have_duration, double durati
     return k;
 }
 
+double host_input_elapsed(const host_input *hi, size_t k)
+{
+    if (!hi->has_replay)
+        return (double)k / hi->rate_hz;
+    const host_replay *rp = &hi->replay;
+    if (rp->n == 0)
+        return 0.0;
+    if (k < rp->n)
+        return rp->rows[k].t_s - rp->rows[0].t_s;
+    double last_dt = rp->rows[rp->n - 1].dt_s;
+    if (!(last_dt > 0.0) || !isfinite(last_dt))
+        last_dt = 1.0 / hi->rate_hz;
+    return rp->rows[rp->n - 1].t_s - rp->rows[0].t_s + last_dt;
+}
+
 void host_input_frame(host_input *hi, size_t k, gustcue_frame_in *in)
 {
     if (hi->has_replay)
         *in = hi->replay.rows[k];
     else
         host_level_flight((double)k / hi->rate_hz, 1.0 / hi->rate_hz, in);
+    host_input_apply(hi, in);
+}
+
+void host_input_apply(host_input *hi, gustcue_frame_in *in)
+{
     const double t = in->t_s;
     for (size_t i = 0; i < hi->nterms; i++) {
         host_term *tm = &hi->terms[i];
@@ -619,6 +641,50 @@ void host_input_frame(host_input *hi, size_t k, gustcue_frame_in *in)
     for (size_t i = 0; i < hi->nterms; i++)
         if (hi->terms[i].kind == HOST_TERM_TURB)
             in->host_gust_B[2] += host_turb_step(&hi->terms[i].turb, in->dt_s, in->tas_mps);
+}
+
+static bool is_gust_offset(size_t offset)
+{
+    return offset >= offsetof(gustcue_frame_in, host_gust_B) &&
+           offset < offsetof(gustcue_frame_in, host_gust_B) + sizeof(((gustcue_frame_in *)0)->host_gust_B);
+}
+
+int host_input_check_model(const host_input *hi, bool allow_gust, const char *why, char *err, size_t err_len)
+{
+    for (size_t i = 0; i < hi->nterms; i++) {
+        const host_term *tm = &hi->terms[i];
+        const int len = (int)tm->text_len;
+        const char *text = hi->spec + tm->text_off;
+        switch (tm->kind) {
+        case HOST_TERM_REPLAY:
+            return fail(err, err_len, "--input: term %zu '%.*s': a replay term cannot be used with --aircraft "
+                        "(the flight model supplies the frames; replay a run without --aircraft)", i + 1, len,
+                        text);
+        case HOST_TERM_STEP:
+        case HOST_TERM_SINE:
+            if (!is_gust_offset(tm->offset))
+                return fail(err, err_len, "--input: term %zu '%.*s': with --aircraft the flight model supplies "
+                            "f_pilot_B, omega_B, euler and tas_mps; only gust terms (turb, ug vg wg pg qg rg) "
+                            "and flag terms (pause, reset, ground) can be added", i + 1, len, text);
+            if (!allow_gust)
+                return fail(err, err_len, "--input: term %zu '%.*s': %s defines the host's gusts itself; "
+                            "gust terms cannot be added (only flag terms: pause, reset, ground)", i + 1, len,
+                            text, why);
+            break;
+        case HOST_TERM_TURB:
+            if (!allow_gust)
+                return fail(err, err_len, "--input: term %zu '%.*s': %s defines the host's gusts itself; "
+                            "gust terms cannot be added (only flag terms: pause, reset, ground)", i + 1, len,
+                            text, why);
+            break;
+        case HOST_TERM_LEVEL:
+        case HOST_TERM_PAUSE:
+        case HOST_TERM_RESET:
+        case HOST_TERM_GROUND:
+            break;
+        }
+    }
+    return 0;
 }
 
 void host_input_free(host_input *hi)
