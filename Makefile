@@ -36,7 +36,8 @@ CMOCKA_LIBS   := $(shell $(PKG_CONFIG) --libs cmocka 2>/dev/null || echo -lcmock
 
 LIB_SRC   := $(sort $(wildcard src/*.c))
 LIB_OBJ   := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
-LIB_LIBS  := $(INIH_LIBS) $(FFTW_LIBS) -lm -pthread
+SUNDIALS_LIBS := -lsundials_cvode -lsundials_sunlinsoldense -lsundials_sunmatrixdense -lsundials_nvecserial
+LIB_LIBS  := $(INIH_LIBS) $(FFTW_LIBS) $(SUNDIALS_LIBS) -lm -pthread
 HOST_SRC  := $(sort $(wildcard host/*.c))
 TEST_SRC  := $(sort $(wildcard tests/test_*.c))
 TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
@@ -54,13 +55,18 @@ $(BUILD)/obj/%.o: src/%.c $(wildcard src/*.h) include/gustcue/gustcue.h
 	$(CC) $(GC_CPPFLAGS) $(INIH_CFLAGS) $(FFTW_CFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) -pthread -c -o $@ $<
 
 # The plugin: no SONAME (it is dlopen()ed, not linked against); only gustcue_plugin_api is exported.
+# -z nodelete: it stays mapped after dlclose, so FFTW's process-wide planner state (which a cleanup
+# would have to take from a host that uses FFTW itself) stays valid and is not leaked on a reload.
 $(PLUGIN): $(LIB_OBJ) src/gustcue.map
-	$(CC) -shared -Wl,--version-script=src/gustcue.map -Wl,-z,defs -Wl,-z,now $(GC_LDFLAGS) $(LDFLAGS) \
+	$(CC) -shared -Wl,--version-script=src/gustcue.map -Wl,-z,defs -Wl,-z,now -Wl,-z,nodelete $(GC_LDFLAGS) $(LDFLAGS) \
 	    -o $@ $(LIB_OBJ) $(LIB_LIBS)
 
-$(HOST): $(HOST_SRC) include/gustcue/gustcue.h
+# The host links block 1 (the flight model) statically; the plugin itself is still only dlopen()ed.
+HOST_LIB_OBJ := $(BUILD)/obj/gc_flight.o $(BUILD)/obj/gc_aircraft.o $(BUILD)/obj/gc_math.o $(BUILD)/obj/gc_err.o
+$(HOST): $(HOST_SRC) $(wildcard host/*.h) include/gustcue/gustcue.h $(HOST_LIB_OBJ)
 	@mkdir -p $(@D)
-	$(CC) $(GC_CPPFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) -o $@ $(HOST_SRC) -ldl -lm
+	$(CC) $(GC_CPPFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) -o $@ $(HOST_SRC) \
+	    $(HOST_LIB_OBJ) $(INIH_LIBS) $(SUNDIALS_LIBS) -ldl -lm
 
 # Unit tests link the library objects statically, so internal modules can be tested directly.
 $(BUILD)/tests/%: tests/%.c $(LIB_OBJ) $(wildcard tests/*.h)
@@ -86,6 +92,9 @@ check-asan:
 
 bench: $(PLUGIN) $(BENCH_BIN)
 	@$(BUILD)/bench/bench_frame $(PLUGIN) plugin.conf
+	@echo; echo "== with [augmentation] model = full (block 2: the B-747's flight equations with CVODE) =="
+	@sed 's/^model = tf/model = full/; s|^aircraft = data/|aircraft = $(CURDIR)/data/|' plugin.conf > $(BUILD)/bench/full.conf
+	@$(BUILD)/bench/bench_frame $(PLUGIN) $(BUILD)/bench/full.conf
 	@$(BUILD)/bench/bench_turb 2
 	@BUILD=$(BUILD) sh bench/peers.sh
 
@@ -100,9 +109,12 @@ install: $(PLUGIN) $(HOST)
 	$(INSTALL) -m 0644 $(PLUGIN) $(DESTDIR)$(LIBDIR)/gustcue/gustcue.so
 	$(INSTALL) -m 0755 $(HOST) $(DESTDIR)$(BINDIR)/gustcue-host
 	$(INSTALL) -m 0644 plugin.conf $(DESTDIR)$(SYSCONFDIR)/gustcue/plugin.conf
+	$(INSTALL) -d $(DESTDIR)$(SYSCONFDIR)/gustcue/data
+	$(INSTALL) -m 0644 data/*.ini $(DESTDIR)$(SYSCONFDIR)/gustcue/data/
 	$(INSTALL) -m 0644 include/gustcue/gustcue.h $(DESTDIR)$(INCLUDEDIR)/gustcue/gustcue.h
 
 uninstall:
+	rm -rf $(DESTDIR)$(SYSCONFDIR)/gustcue/data
 	rm -f $(DESTDIR)$(LIBDIR)/gustcue/gustcue.so $(DESTDIR)$(BINDIR)/gustcue-host \
 	    $(DESTDIR)$(SYSCONFDIR)/gustcue/plugin.conf $(DESTDIR)$(INCLUDEDIR)/gustcue/gustcue.h
 

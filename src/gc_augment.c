@@ -26,15 +26,22 @@ void gc_augment_reset(gc_augment *a)
     gc_lti_reset(&a->hp);
 }
 
-void gc_augment_step(gc_augment *a, double w_G_mps, double a_aug_I_mps2[3], double S_I2_m[3])
+void gc_augment_step_accel(gc_augment *a, double a_G_mps2, double a_aug_I_mps2[3], double S_I2_m[3])
 {
     double y[GC_LTI_MAX_Y];
     memset(a_aug_I_mps2, 0, 3 * sizeof(double));
     memset(S_I2_m, 0, 3 * sizeof(double));
     if (!a->p.enabled)
         return;
-    gc_lti_step(&a->tf, w_G_mps, y);
-    a_aug_I_mps2[2] = a->p.scale * y[0];
+    a_aug_I_mps2[2] = a->p.scale * a_G_mps2;
     gc_lti_step(&a->hp, a_aug_I_mps2[2], y);
     S_I2_m[2] = y[0];
+}
+
+void gc_augment_step(gc_augment *a, double w_G_mps, double a_aug_I_mps2[3], double S_I2_m[3])
+{
+    double y[GC_LTI_MAX_Y] = {0.0};
+    if (a->p.enabled)
+        gc_lti_step(&a->tf, w_G_mps, y);
+    gc_augment_step_accel(a, y[0], a_aug_I_mps2, S_I2_m);
 }

@@ -32,8 +32,12 @@ typedef struct gc_augment {
 int gc_augment_init(gc_augment *a, const gc_augment_params *p, double dt_s, char *err, size_t err_len);
 void gc_augment_reset(gc_augment *a);
 
-/* One step with the gust input w_G (m/s). Writes a_aug_I (after SCALE 2, before HP FILT 2, m/s^2)
- * and S_I2 (m). When disabled, both are exactly 0 and no filter runs. */
+/* One step with the gust input w_G (m/s) through the reduced-order TF. Writes a_aug_I (after SCALE 2,
+ * before HP FILT 2, m/s^2) and S_I2 (m). When disabled, both are exactly 0 and no filter runs. */
 void gc_augment_step(gc_augment *a, double w_G_mps, double a_aug_I_mps2[3], double S_I2_m[3]);
+
+/* The same with a_G (cockpit heave acceleration, m/s^2) from full-order block-2 flight equations
+ * instead of the TF: SCALE 2, HP FILT 2 and 1/s^2 as above. */
+void gc_augment_step_accel(gc_augment *a, double a_G_mps2, double a_aug_I_mps2[3], double S_I2_m[3]);
 
 #endif

@@ -30,7 +30,7 @@ typedef struct key_def {
 enum {
     K_RATE, K_THREAD, K_SOURCE,
     K_INTENSITY, K_SIGMA, K_LSCALE, K_GRID, K_SPACING, K_SEED, K_PATCHY, K_KURT, K_PATCHLEN, K_SPAN, K_TAIL,
-    K_CACHE, K_BACKGROUND, K_TTHREADS, K_AUG_INPUT,
+    K_CACHE, K_BACKGROUND, K_TTHREADS, K_AUG_INPUT, K_AUG_AIRCRAFT,
     K_AUG_EN, K_AUG_MODEL, K_AUG_GAIN, K_AUG_POLE, K_AUG_SCALE, K_AUG_HPZ,
     K_SX, K_SY, K_SZ, K_SP, K_SQ, K_SR, K_HPX, K_HPY, K_HPZ, K_HPP, K_HPQ, K_HPR, K_TILT_LP, K_TILT_RATE,
     K_BASE, K_TOP, K_NEUTRAL, K_LMIN, K_LMAX, K_LSPEED, K_LACC, K_PILOT,
@@ -59,6 +59,7 @@ static const key_def KEYS[K_COUNT] = {
     [K_BACKGROUND] = {"turbulence", "background", K_BOOL, 1, 0, 1, 0, "true|false", 0, {1}},
     [K_TTHREADS] = {"turbulence", "threads", K_INT, 1, 1, 16, 0, "-", 0, {2}},
     [K_AUG_INPUT] = {"augmentation", "input", K_ENUM, 1, 0, 0, 0, "w", 0, {0}},
+    [K_AUG_AIRCRAFT] = {"augmentation", "aircraft", K_STR, 1, 0, 0, 0, "an aircraft data file", 0, {0}},
     [K_AUG_EN] = {"augmentation", "enabled", K_BOOL, 1, 0, 1, 0, "true|false", 0, {1}},
     [K_AUG_MODEL] = {"augmentation", "model", K_ENUM, 1, 0, 1, 0, "tf|full", 0, {0}},
     [K_AUG_GAIN] = {"augmentation", "tf_gain", K_NUM, 1, -1000, 1000, 0, "1/s^3", 0, {65}},
@@ -447,6 +448,14 @@ static void fill_conf(const parse_state *s, gc_conf *c)
     for (int j = 0; j < 3; j++)
         c->pilot_offset_m[j] = s->v[K_PILOT][j];
     c->can_enabled = s->v[K_CAN_EN][0] != 0;
+    c->augment_full = (int)s->v[K_AUG_MODEL][0] == 1;
+    /* a relative data-file path is relative to the configuration file's directory */
+    const char *name = s->str[K_AUG_AIRCRAFT], *slash = strrchr(s->path, '/');
+    const size_t dir_len = (name[0] && name[0] != '/' && slash) ? (size_t)(slash - s->path) + 1 : 0;
+    if (dir_len + strlen(name) < sizeof c->block2_aircraft) {
+        memcpy(c->block2_aircraft, s->path, dir_len);
+        strcpy(c->block2_aircraft + dir_len, name);
+    } /* else left empty: check_conf reports it */
 }
 
 /* Cross-checks and features that this version does not have. */
@@ -469,9 +478,12 @@ static int check_conf(parse_state *s, const gc_conf *c)
         snprintf(d, sizeof d, "%g m does not fit twice in the box length %g m (grid x spacing along x)",
                  c->turb.patch_length_m, c->turb.dims.n[0] * c->turb.dims.d_m[0]);
         fail(s, s->key_line[K_PATCHLEN] ? s->key_line[K_PATCHLEN] : s->key_line[K_GRID], K_PATCHLEN, "%s", d);
-    } else if ((int)s->v[K_AUG_MODEL][0] != 0)
+    } else if (s->str[K_AUG_AIRCRAFT][0] && !c->block2_aircraft[0])
+        fail(s, s->key_line[K_AUG_AIRCRAFT], K_AUG_AIRCRAFT,
+             "the path, joined to this file's directory, is longer than 511 characters%s", "");
+    else if (c->augment_full && !c->block2_aircraft[0])
         fail(s, s->key_line[K_AUG_MODEL], K_AUG_MODEL,
-             "full (full-order flight equations) is not in this version; use tf%s", "");
+             "full needs [augmentation] aircraft = the block-2 aircraft data file%s", "");
     else if (!(c->legs.leg_max_m > c->legs.leg_min_m)) {
         char d[96];
         snprintf(d, sizeof d, "%g m must be above leg_min_m = %g m", c->legs.leg_max_m, c->legs.leg_min_m);

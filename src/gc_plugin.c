@@ -5,14 +5,20 @@
 #include <string.h>
 
 #include "gc_augment.h"
+#include "gc_aircraft.h"
 #include "gc_conf.h"
 #include "gc_err.h"
+#include "gc_flight.h"
 #include "gc_hexapod.h"
 #include "gc_limiter.h"
 #include "gc_turb.h"
 #include "gc_washout.h"
 
 #define FK_MAX_ITER 8     /* warm-started Newton needs 1-3 */
+/* Block 2 (model = full): CVODE tolerances and the most internal steps one motion step may take */
+#define BLOCK2_RTOL 1e-6
+#define BLOCK2_ATOL 1e-8
+#define BLOCK2_MAX_STEPS 50
 #define FK_TOL_M 1e-12    /* leg residual, m */
 
 struct gustcue_plugin {
@@ -26,6 +32,8 @@ struct gustcue_plugin {
     gc_hexapod hexapod;
     gc_limiter limiter;
     gc_turb *turb;            /* the plugin's own turbulence ([turbulence] source = plugin), or NULL */
+    gc_flight *block2;        /* full-order block-2 flight equations ([augmentation] model = full), or NULL */
+    gc_controls block2_trim;  /* its controls, held at trim (no pilot input reaches block 2) */
     double since_input_s;     /* motion time since the held input's host frame, s */
     gustcue_frame_in in;      /* latest valid input, held between host frames */
     gc_pose desired;          /* chain output before limiting */
@@ -63,6 +71,8 @@ static void reset_chain(gustcue_plugin *p)
 {
     gc_washout_reset(&p->washout);
     gc_augment_reset(&p->augment);
+    if (p->block2)
+        gc_flight_reset(p->block2);
     memset(&p->desired, 0, sizeof p->desired);
 }
 
@@ -97,6 +107,13 @@ gustcue_plugin *gc_plugin_create(const char *conf_path, char *err, size_t err_le
         goto fail_sub;
     if (c->turb_source == GC_TURB_PLUGIN && !(p->turb = gc_turb_create(&c->turb, sub, sizeof sub)))
         goto fail_sub;
+    if (c->augment_full) {
+        gc_aircraft ac;
+        if (gc_aircraft_load(&ac, c->block2_aircraft, sub, sizeof sub) != 0 ||
+            !(p->block2 = gc_flight_create(&ac, BLOCK2_RTOL, BLOCK2_ATOL, BLOCK2_MAX_STEPS, sub, sizeof sub)))
+            goto fail_sub;
+        p->block2_trim = gc_flight_trim_controls(p->block2);
+    }
     level_flight(&p->in);
     memcpy(p->out.leg_m, neutral_m, sizeof neutral_m);
     p->out.state = GUSTCUE_STATE_ACTIVE;
@@ -104,14 +121,16 @@ gustcue_plugin *gc_plugin_create(const char *conf_path, char *err, size_t err_le
 fail_sub:
     gc_errf(err, err_len, "%s: %s", conf_path, sub);
 fail:
-    free(p);
+    gc_plugin_destroy(p);
     return NULL;
 }
 
 void gc_plugin_destroy(gustcue_plugin *p)
 {
-    if (p)
+    if (p) {
         gc_turb_destroy(p->turb);
+        gc_flight_destroy(p->block2);
+    }
     free(p);
 }
 
@@ -150,20 +169,37 @@ static uint32_t chain_step(gustcue_plugin *p)
 {
     gustcue_frame_out *o = &p->out;
     const double w_G_mps = gust_step(p);
+    uint32_t faults = 0u;
     gc_washout_step(&p->washout, p->in.f_pilot_B, p->in.omega_B, o->S_I1, o->beta_S);
-    gc_augment_step(&p->augment, w_G_mps, o->a_aug_I, o->S_I2);
+    if (p->block2) {
+        /* block 2: the flight equations driven by T2 alone, from trim with the controls fixed; its
+         * pilot-station heave acceleration is a_G. A CVODE failure costs this step's a_G and the
+         * block goes back to trim (bounded cost: BLOCK2_MAX_STEPS internal steps at most). */
+        const double T2[6] = {0.0, 0.0, w_G_mps, 0.0, 0.0, 0.0};
+        gc_flight_out fo;
+        double a_G_mps2 = 0.0;
+        if (gc_flight_step(p->block2, p->step_s, &p->block2_trim, T2, &fo) == 0) {
+            a_G_mps2 = fo.a_pilot_B[2];
+        } else {
+            faults |= GUSTCUE_FAULT_BLOCK2;
+            gc_flight_reset(p->block2);
+        }
+        gc_augment_step_accel(&p->augment, a_G_mps2, o->a_aug_I, o->S_I2);
+    } else {
+        gc_augment_step(&p->augment, w_G_mps, o->a_aug_I, o->S_I2);
+    }
     for (int i = 0; i < 3; i++) {
         p->desired.pos_m[i] = o->S_I1[i] + o->S_I2[i];
         p->desired.euler_rad[i] = o->beta_S[i];
     }
     if (all_finite_within(p->desired.pos_m, 3, 1e9) && all_finite_within(p->desired.euler_rad, 3, 1e9))
-        return 0u;
+        return faults;
     /* Cannot happen with validated input; if it ever does, never let it reach the legs. */
     reset_chain(p);
     memset(o->S_I1, 0, sizeof o->S_I1);
     memset(o->S_I2, 0, sizeof o->S_I2);
     memset(o->a_aug_I, 0, sizeof o->a_aug_I);
-    return GUSTCUE_FAULT_INTERNAL;
+    return faults | GUSTCUE_FAULT_INTERNAL;
 }
 
 /* Limits the desired pose in actuator space into p->commanded and the output's pose and legs. */

@@ -647,8 +647,7 @@ static const t_bad_case BAD_CASES[] = {
      {"[turbulence] patch_length_m: 30000 m does not fit twice in the box length 40960 m"}},
     {"turb_threads", T_LINE, "turbulence", "threads", "threads = 0", 0, {"[turbulence] threads: 0 is outside [1, 16]"}},
     {"aug_input", T_LINE, "augmentation", "input", "input = uvw", 0, {"'uvw' is not one of w"}},
-    {"refused_model_full", T_LINE, "augmentation", "model", "model = full", 0,
-     {"[augmentation] model: full", "not in this version; use tf"}},
+    {"aircraft_empty", T_LINE, "augmentation", "aircraft", "aircraft =", 0, {"[augmentation] aircraft: missing value"}},
 };
 
 #define T_N_BAD (sizeof BAD_CASES / sizeof BAD_CASES[0])

@@ -14,7 +14,9 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "gc_aircraft.h"
 #include "gc_conf.h"
+#include "gc_flight.h"
 #include "gc_hexapod.h"
 #include "gc_math.h"
 #include "gc_plugin.h"
@@ -574,6 +576,64 @@ static void test_plugin_turbulence_background(void **state)
     f->api->destroy(p);
 }
 
+/* ---- full-order block 2 --------------------------------------------------------------------------- */
+
+static const char *conf_full(fixture *f)
+{
+    static char abs_path[600]; /* test-only scratch */
+    char cwd[512];
+    assert_non_null(getcwd(cwd, sizeof cwd));
+    snprintf(abs_path, sizeof abs_path, "%s/data/b747-cruise.ini", cwd);
+    return conf_edit(f, conf_with(f, "augmentation", "model", "full"), "augmentation", "aircraft", abs_path);
+}
+
+/* model = full, T2 = w_G: block 2's a_G (a_aug_I / SCALE 2) equals block 1's pilot-station heave
+ * acceleration for w_G alone (the same flight equations, here a separate gc_flight instance stepped
+ * the same 2 ms with the same gusts), to 1e-6 m/s^2 (the issue's acceptance), and the primary channel
+ * is untouched. */
+static void test_full_block2_reproduces_block1(void **state)
+{
+    fixture *f = *state;
+    gustcue_plugin *p = create(f, conf_full(f));
+    gc_aircraft ac;
+    char err[512];
+    assert_int_equal(gc_aircraft_load(&ac, "data/b747-cruise.ini", err, sizeof err), 0);
+    gc_flight *block1 = gc_flight_create(&ac, 1e-6, 1e-8, 50, err, sizeof err);
+    assert_non_null(block1);
+    const gc_controls trim = gc_flight_trim_controls(block1);
+    gustcue_frame_in in;
+    gustcue_frame_out out;
+    double worst = 0.0, peak = 0.0;
+    for (int k = 0; k < 10000; k++) { /* 20 s of a two-sine vertical gust, 1.5 m/s */
+        level(&in, k * DT_S, DT_S);
+        const double t = k * DT_S;
+        in.host_gust_B[2] = 1.0 * sin(1.3 * t) + 0.5 * sin(4.1 * t + 1.0);
+        assert_int_equal(f->api->frame(p, &in, &out), GUSTCUE_OK);
+        assert_int_equal(out.faults & GUSTCUE_FAULT_BLOCK2, 0);
+        const double gust[6] = {0.0, 0.0, in.host_gust_B[2], 0.0, 0.0, 0.0};
+        gc_flight_out fo;
+        assert_int_equal(gc_flight_step(block1, DT_S, &trim, gust, &fo), 0);
+        worst = fmax(worst, fabs(out.a_aug_I[2] / 0.5 - fo.a_pilot_B[2]));
+        peak = fmax(peak, fabs(fo.a_pilot_B[2]));
+        assert_true(out.S_I1[2] == 0.0);
+    }
+    print_message("block 2 vs block 1: worst |a_G - a_pilot_z| %.2e m/s^2 (peak %.3f m/s^2)\n", worst, peak);
+    assert_true(worst < 1e-6);
+    assert_true(peak > 0.2); /* the gust did drive it */
+    gc_flight_destroy(block1);
+    f->api->destroy(p);
+}
+
+static void test_full_block2_errors(void **state)
+{
+    fixture *f = *state;
+    char err[512];
+    const char *conf = conf_edit(f, conf_with(f, "augmentation", "model", "full"), "augmentation", "aircraft",
+                                 "/nonexistent/b747.ini");
+    assert_null(f->api->create(conf, err, sizeof err));
+    assert_non_null(strstr(err, "/nonexistent/b747.ini"));
+}
+
 /* ---- hostile input ---------------------------------------------------------------------------- */
 
 typedef struct fuzz_check {
@@ -722,6 +782,8 @@ int main(void)
         cmocka_unit_test(test_sustained_specific_force_offset),
         cmocka_unit_test(test_plugin_turbulence),
         cmocka_unit_test(test_plugin_turbulence_background),
+        cmocka_unit_test(test_full_block2_reproduces_block1),
+        cmocka_unit_test(test_full_block2_errors),
         cmocka_unit_test(test_one_million_hostile_frames),
         cmocka_unit_test(test_hostile_frames_plugin_turbulence),
     };

@@ -26,7 +26,9 @@
  *   primary:      f_pilot_B --SCALE 1 (on the deviation from 1 g)--> L_IS --(+ g_I)--> HP FILT 1 --> 1/s^2 --> S_I1
  *                 omega_B --SCALE 1--> Euler-rate transform --> rotational HP --> 1/s --> beta_HP
  *                 scaled f_x, f_y --> tilt low-pass --> asin(./g) --> rate limit --> beta_tilt
- *   augmentation: w_G (T2) --> K/(s+a)^2 --> SCALE 2 --> a_aug_I --> HP FILT 2 --> 1/s^2 --> S_I2
+ *   augmentation: w_G (T2) --> block 2 --> a_G --> SCALE 2 --> a_aug_I --> HP FILT 2 --> 1/s^2 --> S_I2
+ *                 block 2 is the paper's reduced-order K/(s+a)^2 ([augmentation] model = tf) or the full
+ *                 flight equations of an aircraft data file, from trim, controls fixed (model = full)
  *   turbulence:   [turbulence] source = host: T2 = host_gust_B[2]; off: T2 = 0; plugin: the plugin's own
  *                 frozen von Karman field, flown through at pos_I (advanced with vel_I between host
  *                 frames), gives T1 in gust_B (for the host's flight equations) and T2 = its w_G.
@@ -66,6 +68,9 @@
  * inside the limits the legs follow it again. When any leg is limited, the commanded pose (S_I, beta_S)
  * is the forward kinematics of the limited legs; leg_m is always the inverse kinematics of (S_I, beta_S).
  *
+ * Loading: the library is linked with -z nodelete, so it stays mapped after dlclose (FFTW, which it
+ * uses to make turbulence, keeps process-wide state that must not be freed under a host that may use
+ * FFTW too); a reload after dlclose gets the same image. Destroy every instance before dlclose.
  * Threading: create/destroy are not real-time. frame() allocates nothing, takes no lock, does no I/O.
  * One plugin instance must not be used from two threads at once; separate instances are independent.
  */
@@ -114,6 +119,8 @@ enum gustcue_state {
 #define GUSTCUE_FAULT_TURB_PENDING (1u << 5) /* source = plugin: the turbulence field is still being
                                                 generated or loaded; gusts are zero until it is ready */
 #define GUSTCUE_FAULT_TURB_FAILED  (1u << 6) /* source = plugin: the field could not be made; gusts stay 0 */
+#define GUSTCUE_FAULT_BLOCK2       (1u << 7) /* model = full: block 2's integrator failed on a step; its a_G
+                                                was 0 and block 2 went back to trim */
 
 /* Return codes of frame(): 0 on success, negative on error. */
 #define GUSTCUE_OK          0
