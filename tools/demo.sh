@@ -1,8 +1,9 @@
 #!/bin/sh
-# The newcomer's demo flight (make demo): 60 s of level flight at 21,000 ft through moderate host
-# turbulence (turb:2.18:7, sigma_w = 2.18 m/s) with a 3 s pilot pull-up (-1 m/s^2 on f_z from 20 s to
-# 23 s), flown twice at 60 Hz on plugin.conf: once as configured (motion augmentation enabled) and once
-# with [augmentation] enabled = false. Prints how much heave the augmentation adds.
+# The newcomer's demo flight (make demo): the paper's test flight. The B-747 (block 1, the driver
+# host's flight model) flies 60 s controls-fixed at 400 KTAS / 21,000 ft through the plugin's own
+# frozen von Karman turbulence (light, sigma 1.05 m/s), twice at 500 Hz: once with the motion
+# augmentation as configured and once with it off. Prints how much of the aircraft's heave the
+# simulator reproduces in each case (the paper's Figs. 13-15) and what the platform did.
 # Usage: sh tools/demo.sh BUILD_DIR     (POSIX sh, awk and sed only)
 set -eu
 
@@ -10,97 +11,88 @@ BUILD=${1:-build}
 HOST=$BUILD/gustcue-host
 PLUGIN=$BUILD/gustcue.so
 CONF=${GUSTCUE_DEMO_CONF:-plugin.conf}
-SPEC='turb:2.18:7+step:fz:-1.0:20+step:fz:1.0:23'
+AIRCRAFT=data/b747-cruise.ini
 DUR=60
-RATE=60
+RATE=500 # the motion rate: one motion step a frame, so the second difference of S_I_z is the platform's own
 OUT=$BUILD/demo
 
-for f in "$HOST" "$PLUGIN" "$CONF"; do
+for f in "$HOST" "$PLUGIN" "$CONF" "$AIRCRAFT"; do
     if [ ! -f "$f" ]; then
         echo "demo: $f not found (run make first, from the top of the source tree)" >&2
         exit 1
     fi
 done
-mkdir -p "$OUT"
+mkdir -p "$OUT/cache"
 
-# A copy of the configuration with the augmentation switched off: 'enabled = ...' inside the
-# [augmentation] section is rewritten (added right after the section header if it is missing).
-NOAUG=$OUT/plugin-noaug.conf
-awk '
-    function flush_missing() { if (inaug && !done) { print "enabled = false"; done = 1 } }
-    /^[ \t]*\[/ {
-        flush_missing()
-        name = $0; sub(/^[ \t]*\[[ \t]*/, "", name); sub(/[ \t]*\].*$/, "", name)
-        inaug = (name == "augmentation"); seen = seen || inaug
-        print; next
-    }
-    inaug && /^[ \t]*enabled[ \t]*[=:]/ { print "enabled = false"; done = 1; next }
-    { print }
-    END { flush_missing(); if (!seen) print "\n[augmentation]\nenabled = false" }
-' "$CONF" >"$NOAUG"
+# conf_set IN OUT SECTION KEY VALUE: a copy of IN with "KEY = VALUE" inside [SECTION].
+conf_set() {
+    awk -v sec="$3" -v key="$4" -v val="$5" '
+        /^[ \t]*\[/ { name = $0; gsub(/^[ \t]*\[|\].*$/, "", name); cur = name }
+        cur == sec && $1 == key && $2 == "=" { print key " = " val; next }
+        { print }' "$1" >"$2"
+}
+AUG=$OUT/plugin-demo.conf
+NOAUG=$OUT/plugin-demo-noaug.conf
+conf_set "$CONF" "$AUG.1" turbulence source plugin
+conf_set "$AUG.1" "$AUG.2" turbulence background false
+conf_set "$AUG.2" "$AUG.3" turbulence cache_dir "$OUT/cache"
+conf_set "$AUG.3" "$AUG" turbulence intensity "${GUSTCUE_DEMO_INTENSITY:-light}"
+conf_set "$AUG" "$NOAUG" augmentation enabled false
+rm -f "$AUG.1" "$AUG.2" "$AUG.3"
 
-echo "gustcue demo: ${DUR} s at ${RATE} Hz, level flight at 21,000 ft / 400 kt through host turbulence"
-echo "  (Dryden sigma_w 2.18 m/s, seed 7) with a pilot pull-up of -1 m/s^2 (0.1 g) on f_z from 20 s to 23 s"
-echo "  --input '$SPEC'"
+echo "gustcue demo: the B-747 (Roskam's data, CVODE), trimmed at 400 KTAS / 21,000 ft, controls fixed,"
+echo "  ${DUR} s at ${RATE} Hz through the plugin's frozen von Karman field (${GUSTCUE_DEMO_INTENSITY:-light} turbulence, L 762 m,"
+echo "  patchy), once with the motion augmentation (K/(s+10)^2, SCALE 2 0.5) and once without"
 echo
 
 run() { # conf csv label
-    if ! "$HOST" --plugin "$PLUGIN" --conf "$1" --rate "$RATE" --duration "$DUR" --input "$SPEC" \
-        --out "$2" --quiet; then
+    if ! "$HOST" --plugin "$PLUGIN" --conf "$1" --rate "$RATE" --duration "$DUR" --aircraft "$AIRCRAFT" \
+        --scenario level --out "$2" --quiet; then
         echo "demo: the $3 run failed (gustcue-host exited non-zero)" >&2
         exit 1
     fi
 }
 WITH=$OUT/with-augmentation.csv
 WITHOUT=$OUT/without-augmentation.csv
-run "$CONF" "$WITH" "augmented"
+run "$AUG" "$WITH" "augmented"
 run "$NOAUG" "$WITHOUT" "unaugmented"
 
-# Per run: rms and peak |.| of S_I_z and S_I2_z (m), leg-length range (m), LIMITED frames, rc != 0.
+# Per run: rms of the aircraft's pilot heave acceleration, of the simulator's heave acceleration
+# (second difference of S_I_z: the cue the platform gives), S_I1_z, S_I2_z, S_I_z; legs; LIMITED.
 stats() {
-    awk -F, '
+    awk -F, -v dt="$(awk -v r="$RATE" 'BEGIN { print 1 / r }')" '
         NR == 1 { for (i = 1; i <= NF; i++) c[$i] = i; next }
         {
-            n++
-            z = $c["S_I_z"]; z2 = $c["S_I2_z"]; z1 = $c["S_I1_z"]
-            s += z * z; s2 += z2 * z2; s1 += z1 * z1
-            if (z < 0) z = -z; if (z > pk) pk = z
-            if (z2 < 0) z2 = -z2; if (z2 > pk2) pk2 = z2
-            for (j = 1; j <= 6; j++) {
-                l = $c["leg_" j "_m"] + 0
-                if (n == 1 && j == 1) { lmin = l; lmax = l }
-                if (l < lmin) lmin = l; if (l > lmax) lmax = l
-            }
-            if (int($c["faults"] / 4) % 2 == 1) lim++
-            if ($c["rc"] != 0) bad++
+            n++; az = $c["a_pilot_z_mps2"]; s = $c["S_I_z"]
+            saz += az * az; s1 += $c["S_I1_z"]^2; s2 += $c["S_I2_z"]^2; st += s * s
+            if (n > 2) { a = (s - 2 * p1 + p2) / (dt * dt); sa += a * a; na++ }
+            p2 = p1; p1 = s
+            for (j = 1; j <= 6; j++) { L = $c["leg_" j "_m"]; if (lo == "" || L < lo) lo = L; if (L > hi) hi = L }
+            if (int($c["faults"] / 4) % 2) lim++
         }
         END {
-            if (n == 0) n = 1
-            printf "%.17g %.17g %.17g %.17g %.17g %.17g %.17g %d %d\n", \
-                sqrt(s / n), pk, sqrt(s2 / n), pk2, sqrt(s1 / n), lmin, lmax, lim, bad
+            printf "%.4f %.4f %.4f %.4f %.4f %.4f %.4f %d %d\n", sqrt(saz / n), sqrt(sa / na), sqrt(s1 / n),
+                sqrt(s2 / n), sqrt(st / n), lo, hi, lim, n
         }' "$1"
 }
-A=$(stats "$WITH")
-B=$(stats "$WITHOUT")
+set -- $(stats "$WITH")
+A_AC=$1 A_SIM=$2 S1=$3 S2=$4 ST=$5 LO=$6 HI=$7 LIM=$8 N=$9
+set -- $(stats "$WITHOUT")
+A_SIM0=$2 S10=$3 S20=$4 ST0=$5 LO0=$6 HI0=$7 LIM0=$8
 
-echo "$A $B" | awk '{
-    ra = $1; rb = $10
-    printf "                                   with augmentation   without augmentation\n"
-    printf "  rms heave S_I_z           (m)    %12.4f        %12.4f\n", $1, $10
-    printf "  peak |S_I_z|              (m)    %12.4f        %12.4f\n", $2, $11
-    printf "  rms augmentation S_I2_z   (m)    %12.4f        %12.4f\n", $3, $12
-    printf "  rms primary S_I1_z        (m)    %12.4f        %12.4f\n", $5, $14
-    printf "  leg length min .. max     (m)    %6.4f .. %6.4f    %6.4f .. %6.4f\n", $6, $7, $15, $16
-    printf "  frames with a limited leg        %12d        %12d\n", $8, $17
-    printf "  frames with rc != 0              %12d        %12d\n", $9, $18
-    print ""
-    if (rb > 0)
-        printf "  rms heave ratio with / without augmentation: %.2f\n", ra / rb
-    else
-        printf "  rms heave without augmentation is 0 (ratio undefined)\n"
-}'
+printf '                                            with augmentation   without augmentation\n'
+printf '  aircraft cockpit heave accel, rms (m/s^2)       %8.4f            %8.4f\n' "$A_AC" "$A_AC"
+printf '  simulator heave accel, rms (m/s^2)              %8.4f            %8.4f\n' "$A_SIM" "$A_SIM0"
+printf '  ... as a share of the aircraft'"'"'s                %7.0f %%           %7.0f %%\n' \
+    "$(awk -v a="$A_SIM" -v b="$A_AC" 'BEGIN { print 100 * a / b }')" \
+    "$(awk -v a="$A_SIM0" -v b="$A_AC" 'BEGIN { print 100 * a / b }')"
+printf '  rms primary S_I1_z (m)                          %8.4f            %8.4f\n' "$S1" "$S10"
+printf '  rms augmentation S_I2_z (m)                     %8.4f            %8.4f\n' "$S2" "$S20"
+printf '  rms heave S_I_z (m)                             %8.4f            %8.4f\n' "$ST" "$ST0"
+printf '  leg length min .. max (m)                %.4f .. %.4f    %.4f .. %.4f\n' "$LO" "$HI" "$LO0" "$HI0"
+printf '  frames with a limited leg                       %8d            %8d   (of %d)\n' "$LIM" "$LIM0" "$N"
 echo
-echo "CSVs (one row per 1/${RATE} s frame, inputs then outputs; replay with --input replay:FILE):"
+echo "The primary channel S_I1 is the same in both runs: the augmentation adds to it, and changes"
+echo "nothing else. CSVs (inputs, outputs and the B-747's state per 2 ms frame):"
 echo "  $WITH"
 echo "  $WITHOUT"
-echo "  (the unaugmented run used $NOAUG)"
