@@ -62,7 +62,8 @@ $(PLUGIN): $(LIB_OBJ) src/gustcue.map
 	    -o $@ $(LIB_OBJ) $(LIB_LIBS)
 
 # The host links block 1 (the flight model) statically; the plugin itself is still only dlopen()ed.
-HOST_LIB_OBJ := $(BUILD)/obj/gc_flight.o $(BUILD)/obj/gc_aircraft.o $(BUILD)/obj/gc_math.o $(BUILD)/obj/gc_err.o
+HOST_LIB_OBJ := $(BUILD)/obj/gc_flight.o $(BUILD)/obj/gc_aircraft.o $(BUILD)/obj/gc_ini.o $(BUILD)/obj/gc_math.o \
+                $(BUILD)/obj/gc_err.o
 $(HOST): $(HOST_SRC) $(wildcard host/*.h) include/gustcue/gustcue.h $(HOST_LIB_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(GC_CPPFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) -o $@ $(HOST_SRC) \

@@ -1,5 +1,6 @@
 /* The --input SPEC: level flight plus scripted terms, the host's own Dryden turbulence and the replay
  * reader. Everything is parsed and loaded before the run; host_input_frame() allocates nothing. */
+#include "gc_err.h"
 #include "host.h"
 
 #include <ctype.h>
@@ -48,18 +49,6 @@ bool host_parse_u64(const char *s, uint64_t *out)
         return false;
     *out = (uint64_t)v;
     return true;
-}
-
-__attribute__((format(printf, 3, 4)))
-static int fail(char *err, size_t err_len, const char *fmt, ...)
-{
-    if (err != NULL && err_len > 0) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, err_len, fmt, ap);
-        va_end(ap);
-    }
-    return -1;
 }
 
 /* ---- level flight ----------------------------------------------------------------------------- */
@@ -239,7 +228,7 @@ static int replay_load(host_replay *rp, const char *path, double rate_hz, char *
     size_t ncols = host_in_columns(&cols);
     FILE *f = fopen(path, "r");
     if (f == NULL)
-        return fail(err, err_len, "replay:%s: cannot open: %s", path, strerror(errno));
+        return gc_errf(err, err_len, "replay:%s: cannot open: %s", path, strerror(errno));
 
     int rv = -1;
     char *line = NULL;
@@ -258,7 +247,7 @@ static int replay_load(host_replay *rp, const char *path, double rate_hz, char *
             break;
     }
     if (len < 0) {
-        fail(err, err_len, "replay:%s: %s", path, ferror(f) ? "read error" : "empty file (no header line)");
+        gc_errf(err, err_len, "replay:%s: %s", path, ferror(f) ? "read error" : "empty file (no header line)");
         goto out;
     }
     for (char *p = line; *p; p++)
@@ -267,7 +256,7 @@ static int replay_load(host_replay *rp, const char *path, double rate_hz, char *
     map = malloc(nhdr * sizeof *map);
     fields = malloc((nhdr + 1) * sizeof *fields);
     if (map == NULL || fields == NULL) {
-        fail(err, err_len, "replay:%s: out of memory", path);
+        gc_errf(err, err_len, "replay:%s: out of memory", path);
         goto out;
     }
     split_csv(line, fields, nhdr);
@@ -282,7 +271,7 @@ static int replay_load(host_replay *rp, const char *path, double rate_hz, char *
             continue;
         for (size_t j = 0; j < i; j++)
             if (map[j] == map[i]) {
-                fail(err, err_len, "replay:%s: line %zu: column '%s' appears twice", path, lineno,
+                gc_errf(err, err_len, "replay:%s: line %zu: column '%s' appears twice", path, lineno,
                      fields[i]);
                 goto out;
             }
@@ -296,7 +285,7 @@ static int replay_load(host_replay *rp, const char *path, double rate_hz, char *
             continue;
         size_t nf = split_csv(line, fields, nhdr);
         if (nf != nhdr) {
-            fail(err, err_len, "replay:%s: line %zu: %zu field%s, the header has %zu", path, lineno, nf,
+            gc_errf(err, err_len, "replay:%s: line %zu: %zu field%s, the header has %zu", path, lineno, nf,
                  nf == 1 ? "" : "s", nhdr);
             goto out;
         }
@@ -304,7 +293,7 @@ static int replay_load(host_replay *rp, const char *path, double rate_hz, char *
             size_t ncap = rows_cap ? 2 * rows_cap : 1024;
             gustcue_frame_in *nr = realloc(rp->rows, ncap * sizeof *nr);
             if (nr == NULL) {
-                fail(err, err_len, "replay:%s: out of memory at line %zu", path, lineno);
+                gc_errf(err, err_len, "replay:%s: out of memory at line %zu", path, lineno);
                 goto out;
             }
             rp->rows = nr;
@@ -313,7 +302,7 @@ static int replay_load(host_replay *rp, const char *path, double rate_hz, char *
         gustcue_frame_in *in = &rp->rows[rp->n];
         double t = (double)rp->n / rate_hz;
         if (t_col >= 0 && !parse_double_any(fields[t_col], &t)) {
-            fail(err, err_len, "replay:%s: line %zu: column 't_s': '%s' is not a number", path, lineno,
+            gc_errf(err, err_len, "replay:%s: line %zu: column 't_s': '%s' is not a number", path, lineno,
                  fields[t_col]);
             goto out;
         }
@@ -327,7 +316,7 @@ static int replay_load(host_replay *rp, const char *path, double rate_hz, char *
             if (map[i] == COL_FLAGS) {
                 uint64_t fl;
                 if (!host_parse_u64(fields[i], &fl) || fl > UINT32_MAX) {
-                    fail(err, err_len, "replay:%s: line %zu: column 'flags': '%s' is not an unsigned "
+                    gc_errf(err, err_len, "replay:%s: line %zu: column 'flags': '%s' is not an unsigned "
                          "32-bit integer", path, lineno, fields[i]);
                     goto out;
                 }
@@ -336,7 +325,7 @@ static int replay_load(host_replay *rp, const char *path, double rate_hz, char *
             }
             double v;
             if (!parse_double_any(fields[i], &v)) {
-                fail(err, err_len, "replay:%s: line %zu: column '%s': '%s' is not a number", path,
+                gc_errf(err, err_len, "replay:%s: line %zu: column '%s': '%s' is not a number", path,
                      lineno, cols[map[i]].name, fields[i]);
                 goto out;
             }
@@ -345,11 +334,11 @@ static int replay_load(host_replay *rp, const char *path, double rate_hz, char *
         rp->n++;
     }
     if (ferror(f)) {
-        fail(err, err_len, "replay:%s: read error", path);
+        gc_errf(err, err_len, "replay:%s: read error", path);
         goto out;
     }
     if (rp->n == 0) {
-        fail(err, err_len, "replay:%s: no data rows after the header", path);
+        gc_errf(err, err_len, "replay:%s: no data rows after the header", path);
         goto out;
     }
     rv = 0;
@@ -389,23 +378,23 @@ static int parse_term(host_input *hi, host_term *t, const char *term, size_t idx
     if (strncmp(term, "replay:", 7) == 0 || strcmp(term, "replay") == 0) {
         const char *path = term[6] == ':' ? term + 7 : "";
         if (*path == '\0')
-            return fail(err, err_len, "--input: term %zu '%s': expected replay:FILE.csv", idx, term);
+            return gc_errf(err, err_len, "--input: term %zu '%s': expected replay:FILE.csv", idx, term);
         if (hi->has_replay)
-            return fail(err, err_len, "--input: term %zu '%s': only one replay term is allowed", idx, term);
+            return gc_errf(err, err_len, "--input: term %zu '%s': only one replay term is allowed", idx, term);
         t->kind = HOST_TERM_REPLAY;
         hi->replay.path = strdup(path);
         if (hi->replay.path == NULL)
-            return fail(err, err_len, "out of memory");
+            return gc_errf(err, err_len, "out of memory");
         hi->has_replay = true;
         char msg[768];
         if (replay_load(&hi->replay, path, hi->rate_hz, msg, sizeof msg) != 0)
-            return fail(err, err_len, "--input: term %zu: %s", idx, msg);
+            return gc_errf(err, err_len, "--input: term %zu: %s", idx, msg);
         return 0;
     }
 
     char buf[256];
     if (strlen(term) >= sizeof buf)
-        return fail(err, err_len, "--input: term %zu '%.40s...': too long", idx, term);
+        return gc_errf(err, err_len, "--input: term %zu '%.40s...': too long", idx, term);
     strcpy(buf, term);
     char *f[MAX_FIELDS + 1];
     size_t nf = 0;
@@ -469,11 +458,11 @@ static int parse_term(host_input *hi, host_term *t, const char *term, size_t idx
         min_args = max_args = 1;
         nums[0] = &t->t0, num_names[0] = "T0_S";
     } else {
-        return fail(err, err_len, "--input: term %zu '%s': unknown term '%s' (expected one of " TERM_LIST ")",
+        return gc_errf(err, err_len, "--input: term %zu '%s': unknown term '%s' (expected one of " TERM_LIST ")",
                     idx, term, name);
     }
     if (nargs < min_args || nargs > max_args)
-        return fail(err, err_len, "--input: term %zu '%s': expected %s (%zu field%s given after '%s')",
+        return gc_errf(err, err_len, "--input: term %zu '%s': expected %s (%zu field%s given after '%s')",
                     idx, term, usage, nargs, nargs == 1 ? "" : "s", name);
 
     if (t->kind == HOST_TERM_STEP || t->kind == HOST_TERM_SINE) {
@@ -482,7 +471,7 @@ static int parse_term(host_input *hi, host_term *t, const char *term, size_t idx
             if (strcmp(f[1], axes[a].name) == 0)
                 break;
         if (a == sizeof axes / sizeof axes[0])
-            return fail(err, err_len, "--input: term %zu '%s': unknown AXIS '%s' (expected one of " AXIS_LIST ")",
+            return gc_errf(err, err_len, "--input: term %zu '%s': unknown AXIS '%s' (expected one of " AXIS_LIST ")",
                         idx, term, f[1]);
         t->offset = axes[a].offset;
     }
@@ -492,22 +481,22 @@ static int parse_term(host_input *hi, host_term *t, const char *term, size_t idx
         if (t->kind == HOST_TERM_TURB && i == 2) {
             uint64_t seed;
             if (!host_parse_u64(f[i], &seed))
-                return fail(err, err_len, "--input: term %zu '%s': SEED '%s' is not an unsigned 64-bit "
+                return gc_errf(err, err_len, "--input: term %zu '%s': SEED '%s' is not an unsigned 64-bit "
                             "decimal integer", idx, term, f[i]);
             t->turb.rng = seed;
             continue;
         }
         if (!host_parse_double(f[i], dst))
-            return fail(err, err_len, "--input: term %zu '%s': %s '%s' is not a finite number", idx, term,
+            return gc_errf(err, err_len, "--input: term %zu '%s': %s '%s' is not a finite number", idx, term,
                         what, f[i]);
     }
     if (t->kind == HOST_TERM_TURB) {
         if (t->amp < 0.0)
-            return fail(err, err_len, "--input: term %zu '%s': SIGMA_MPS must be >= 0", idx, term);
+            return gc_errf(err, err_len, "--input: term %zu '%s': SIGMA_MPS must be >= 0", idx, term);
         host_turb_init(&t->turb, t->amp, nargs == 2 ? t->turb.rng : 1);
     }
     if (t->kind == HOST_TERM_PAUSE && !(t->t1 > t->t0))
-        return fail(err, err_len, "--input: term %zu '%s': T1_S must be greater than T0_S", idx, term);
+        return gc_errf(err, err_len, "--input: term %zu '%s': T1_S must be greater than T0_S", idx, term);
     return 0;
 }
 
@@ -519,7 +508,7 @@ int host_input_parse(host_input *hi, const char *spec, double rate_hz, char *err
     char *buf = strdup(spec);
     if (hi->spec == NULL || buf == NULL) {
         free(buf);
-        return fail(err, err_len, "out of memory");
+        return gc_errf(err, err_len, "out of memory");
     }
     /* Terms are separated by a '+' that is followed by a letter (every term name starts with one),
      * so a '+' inside a number (1e+3, +2) stays part of it. */
@@ -532,7 +521,7 @@ int host_input_parse(host_input *hi, const char *spec, double rate_hz, char *err
     hi->terms = calloc(n, sizeof *hi->terms);
     if (hi->terms == NULL) {
         free(buf);
-        return fail(err, err_len, "out of memory");
+        return gc_errf(err, err_len, "out of memory");
     }
     int rv = 0;
     char *start = buf;
@@ -543,9 +532,9 @@ int host_input_parse(host_input *hi, const char *spec, double rate_hz, char *err
         char saved = *end;
         *end = '\0';
         if (*start == '\0')
-            rv = fail(err, err_len, "--input: term %zu is empty in '%s'", i + 1, spec);
+            rv = gc_errf(err, err_len, "--input: term %zu is empty in '%s'", i + 1, spec);
         else if (*start == '+' || (end > start && end[-1] == '+'))
-            rv = fail(err, err_len, "--input: term %zu '%s': stray '+' (terms are joined by single '+')",
+            rv = gc_errf(err, err_len, "--input: term %zu '%s': stray '+' (terms are joined by single '+')",
                       i + 1, start);
         else
             rv = parse_term(hi, &hi->terms[i], start, i + 1, err, err_len);
@@ -657,23 +646,23 @@ int host_input_check_model(const host_input *hi, bool allow_gust, const char *wh
         const char *text = hi->spec + tm->text_off;
         switch (tm->kind) {
         case HOST_TERM_REPLAY:
-            return fail(err, err_len, "--input: term %zu '%.*s': a replay term cannot be used with --aircraft "
+            return gc_errf(err, err_len, "--input: term %zu '%.*s': a replay term cannot be used with --aircraft "
                         "(the flight model supplies the frames; replay a run without --aircraft)", i + 1, len,
                         text);
         case HOST_TERM_STEP:
         case HOST_TERM_SINE:
             if (!is_gust_offset(tm->offset))
-                return fail(err, err_len, "--input: term %zu '%.*s': with --aircraft the flight model supplies "
+                return gc_errf(err, err_len, "--input: term %zu '%.*s': with --aircraft the flight model supplies "
                             "f_pilot_B, omega_B, euler and tas_mps; only gust terms (turb, ug vg wg pg qg rg) "
                             "and flag terms (pause, reset, ground) can be added", i + 1, len, text);
             if (!allow_gust)
-                return fail(err, err_len, "--input: term %zu '%.*s': %s defines the host's gusts itself; "
+                return gc_errf(err, err_len, "--input: term %zu '%.*s': %s defines the host's gusts itself; "
                             "gust terms cannot be added (only flag terms: pause, reset, ground)", i + 1, len,
                             text, why);
             break;
         case HOST_TERM_TURB:
             if (!allow_gust)
-                return fail(err, err_len, "--input: term %zu '%.*s': %s defines the host's gusts itself; "
+                return gc_errf(err, err_len, "--input: term %zu '%.*s': %s defines the host's gusts itself; "
                             "gust terms cannot be added (only flag terms: pause, reset, ground)", i + 1, len,
                             text, why);
             break;

@@ -1,6 +1,7 @@
 /* --aircraft: the host's own block 1 (the paper's Fig. 4), the nonlinear flight equations of
  * src/gc_flight.c trimmed at the aircraft file's condition, and the --scenario inputs that fly it.
  * Everything is allocated at create; host_model_frame() allocates nothing. */
+#include "gc_err.h"
 #include "host.h"
 
 #include <math.h>
@@ -16,18 +17,6 @@
 #define HOST_GUST_STEP_MAX_MPS 200.0
 #define HOST_DOUBLET_MAX_DEG   30.0
 
-__attribute__((format(printf, 3, 4)))
-static int fail(char *err, size_t err_len, const char *fmt, ...)
-{
-    if (err != NULL && err_len > 0) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, err_len, fmt, ap);
-        va_end(ap);
-    }
-    return -1;
-}
-
 /* ---- --scenario --------------------------------------------------------------------------------- */
 
 int host_scenario_parse(host_scenario *s, const char *text, char *err, size_t err_len)
@@ -42,10 +31,10 @@ int host_scenario_parse(host_scenario *s, const char *text, char *err, size_t er
         s->kind = HOST_SCENARIO_GUST_STEP;
         const char *w = text[9] == ':' ? text + 10 : NULL;
         if (w == NULL || *w == '\0')
-            return fail(err, err_len, "--scenario '%s': expected gust-step:W_MPS (the step's vertical gust, "
+            return gc_errf(err, err_len, "--scenario '%s': expected gust-step:W_MPS (the step's vertical gust, "
                         "m/s, w_G > 0 a downdraft)", text);
         if (!host_parse_double(w, &s->amp) || fabs(s->amp) > HOST_GUST_STEP_MAX_MPS)
-            return fail(err, err_len, "--scenario '%s': W_MPS '%s' is not a gust in m/s (a finite number, "
+            return gc_errf(err, err_len, "--scenario '%s': W_MPS '%s' is not a gust in m/s (a finite number, "
                         "|W| <= %g)", text, w, HOST_GUST_STEP_MAX_MPS);
         return 0;
     }
@@ -55,13 +44,13 @@ int host_scenario_parse(host_scenario *s, const char *text, char *err, size_t er
         if (text[13] == ':') {
             const char *a = text + 14;
             if (!host_parse_double(a, &deg) || fabs(deg) > HOST_DOUBLET_MAX_DEG)
-                return fail(err, err_len, "--scenario '%s': AMP_DEG '%s' is not an elevator amplitude in "
+                return gc_errf(err, err_len, "--scenario '%s': AMP_DEG '%s' is not an elevator amplitude in "
                             "degrees (a finite number, |AMP| <= %g)", text, a, HOST_DOUBLET_MAX_DEG);
         }
         s->amp = deg * (M_PI / 180.0);
         return 0;
     }
-    return fail(err, err_len, "--scenario '%s': unknown scenario (expected level, gust-step:W_MPS or "
+    return gc_errf(err, err_len, "--scenario '%s': unknown scenario (expected level, gust-step:W_MPS or "
                 "pilot-doublet[:AMP_DEG])", text);
 }
 
@@ -104,17 +93,17 @@ int host_model_create(host_model *m, const char *path, char *err, size_t err_len
     char msg[768];
     msg[0] = '\0';
     if (gc_aircraft_load(&m->ac, path, msg, sizeof msg) != 0) {
-        fail(err, err_len, "--aircraft: %s", msg[0] ? msg : path);
+        gc_errf(err, err_len, "--aircraft: %s", msg[0] ? msg : path);
         return -1;
     }
     m->fl = gc_flight_create(&m->ac, HOST_MODEL_RTOL, HOST_MODEL_ATOL, HOST_MODEL_MAX_STEPS, msg, sizeof msg);
     if (m->fl == NULL) {
-        fail(err, err_len, "--aircraft %s: block 1 could not be created: %s", path, msg[0] ? msg : "(no message)");
+        gc_errf(err, err_len, "--aircraft %s: block 1 could not be created: %s", path, msg[0] ? msg : "(no message)");
         return -2;
     }
     /* Trim again for the residual (create trimmed already; this leaves the same trim point at t = 0). */
     if (gc_flight_trim(m->fl, &m->trim, &m->trim_residual, msg, sizeof msg) != 0) {
-        fail(err, err_len, "--aircraft %s: block 1 could not be trimmed: %s", path, msg[0] ? msg : "(no message)");
+        gc_errf(err, err_len, "--aircraft %s: block 1 could not be trimmed: %s", path, msg[0] ? msg : "(no message)");
         return -2;
     }
     const double still[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};

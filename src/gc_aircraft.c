@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "gc_err.h"
+#include "gc_ini.h"
 
 /* ---- the key table: every key of an aircraft file, where it goes, and its check ---- */
 
@@ -75,9 +76,8 @@ static const char *const SECTIONS[] = {"aircraft", "mass", "geometry", "pilot", 
 
 typedef struct parse_state {
     const char *path;
-    FILE *f;
+    gc_ini_lines in;              /* the file and the line the reader returned last */
     gc_aircraft *a;
-    int line;                     /* line the reader returned last */
     int key_line[NKEYS];          /* 0 = not given */
     int section_line[NSECTIONS];  /* first header line of each section, 0 = absent */
     char *err;
@@ -114,52 +114,35 @@ static int key_index(const char *section, const char *name)
     return -1;
 }
 
-/* A raw line: indented content (which inih would read as a continuation) is refused, and [section]
- * headers are checked here, since inih does not tell the handler about a section without keys. */
-static void check_raw_line(parse_state *s, const char *line)
+/* inih reader: counts lines, refuses lines longer than inih's buffer and indented content (which inih
+ * would read as a continuation), and checks [section] headers here, since inih does not tell the
+ * handler about a section without keys. */
+static char *read_line(char *str, int num, void *stream)
 {
-    const char *p = line + strspn(line, " \t");
-    if (*p == '\0' || *p == '\r' || *p == '\n' || *p == ';' || *p == '#')
-        return;
-    if (p != line) {
-        fail(s, s->line, -1, "lines must start in column 1 (inih reads an indented line as a continuation)");
-        return;
+    parse_state *s = stream;
+    if (!gc_ini_fgets(str, num, &s->in))
+        return NULL;
+    if (s->in.too_long) {
+        char msg[96];
+        snprintf(msg, sizeof msg, "line longer than %d characters", num - 2);
+        fail(s, s->in.line, -1, msg);
     }
-    if (*p != '[')
-        return;
+    const char *p = str + strspn(str, " \t");
+    if (s->in.indented && *p != '\0' && *p != '\r' && *p != '\n' && *p != ';' && *p != '#') {
+        fail(s, s->in.line, -1, "lines must start in column 1 (inih reads an indented line as a continuation)");
+        return str;
+    }
     char name[64];
-    const size_t len = strcspn(p + 1, "]\r\n");
-    if (p[1 + len] != ']' || len >= sizeof name)
-        return; /* inih reports the syntax error */
-    memcpy(name, p + 1, len);
-    name[len] = '\0';
+    if (gc_ini_header(str, name, sizeof name) <= 0)
+        return str;
     const int i = section_index(name);
     if (i < 0) {
         char msg[160];
         snprintf(msg, sizeof msg, "unknown section [%.63s] (known: " SECTION_LIST ")", name);
-        fail(s, s->line, -1, msg);
+        fail(s, s->in.line, -1, msg);
     } else if (s->section_line[i] == 0) {
-        s->section_line[i] = s->line;
+        s->section_line[i] = s->in.line;
     }
-}
-
-/* inih reader: fgets that counts lines and refuses lines longer than inih's buffer. */
-static char *read_line(char *str, int num, void *stream)
-{
-    parse_state *s = stream;
-    if (!fgets(str, num, s->f))
-        return NULL;
-    s->line++;
-    const size_t len = strlen(str);
-    if (len == (size_t)num - 1 && str[len - 1] != '\n' && !feof(s->f)) {
-        int c;
-        while ((c = fgetc(s->f)) != EOF && c != '\n')
-            ;
-        char msg[96];
-        snprintf(msg, sizeof msg, "line longer than %d characters", num - 2);
-        fail(s, s->line, -1, msg);
-    }
-    check_raw_line(s, str);
     return str;
 }
 
@@ -179,7 +162,7 @@ static void store_value(parse_state *s, int k, const char *value)
     if (k == K_NAME) {
         if (strlen(value) >= sizeof s->a->name) {
             snprintf(msg, sizeof msg, "longer than %zu characters", sizeof s->a->name - 1);
-            fail(s, s->line, k, msg);
+            fail(s, s->in.line, k, msg);
             return;
         }
         strcpy(s->a->name, value);
@@ -188,7 +171,7 @@ static void store_value(parse_state *s, int k, const char *value)
     double x;
     if (parse_number(value, &x) != 0) {
         snprintf(msg, sizeof msg, "'%.60s' is not a finite number", value);
-        fail(s, s->line, k, msg);
+        fail(s, s->in.line, k, msg);
         return;
     }
     *(double *)((char *)s->a + KEYS[k].off) = x;
@@ -202,23 +185,23 @@ static int on_key(void *user, const char *section, const char *name, const char 
     char msg[256];
     if (section_index(section) < 0) {
         snprintf(msg, sizeof msg, "[%.40s] %.40s: unknown section (known: " SECTION_LIST ")", section, name);
-        fail(s, s->line, -1, msg);
+        fail(s, s->in.line, -1, msg);
         return 0;
     }
     const int k = key_index(section, name);
     if (k < 0) {
         snprintf(msg, sizeof msg, "[%.40s] %.40s: unknown key", section, name);
-        fail(s, s->line, -1, msg);
+        fail(s, s->in.line, -1, msg);
         return 0;
     }
     if (s->key_line[k]) {
         snprintf(msg, sizeof msg, "given twice (first on line %d)", s->key_line[k]);
-        fail(s, s->line, k, msg);
+        fail(s, s->in.line, k, msg);
         return 0;
     }
-    s->key_line[k] = s->line;
+    s->key_line[k] = s->in.line;
     if (value[0] == '\0') {
-        fail(s, s->line, k, "missing value");
+        fail(s, s->in.line, k, "missing value");
         return 0;
     }
     store_value(s, k, value);
@@ -235,7 +218,7 @@ static void check_present(parse_state *s)
         if (s->key_line[k])
             continue;
         const int line = s->section_line[sec_of(k)];
-        fail(s, line ? line : s->line, k, line ? "missing (every key is required)"
+        fail(s, line ? line : s->in.line, k, line ? "missing (every key is required)"
                                               : "missing, and so is its section (every key is required)");
     }
 }
@@ -294,12 +277,12 @@ int gc_aircraft_load(gc_aircraft *a, const char *path, char *err, size_t err_len
     s.a = a;
     s.err = err;
     s.err_len = err_len;
-    s.f = fopen(path, "r");
-    if (!s.f)
+    s.in.f = fopen(path, "r");
+    if (!s.in.f)
         return gc_errf(err, err_len, "%s: %s", path, strerror(errno));
     const int rc = ini_parse_stream(read_line, &s, on_key, &s);
-    const int read_error = ferror(s.f);
-    fclose(s.f);
+    const int read_error = ferror(s.in.f);
+    fclose(s.in.f);
     if (read_error)
         return gc_errf(err, err_len, "%s: read error", path);
     if (!s.failed && rc > 0)

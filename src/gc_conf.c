@@ -9,6 +9,7 @@
 #include <strings.h>
 
 #include "gc_err.h"
+#include "gc_ini.h"
 
 #define MAXV 18 /* most numbers one key takes */
 
@@ -94,9 +95,7 @@ static const key_def KEYS[K_COUNT] = {
 /* Parse state: raw values per key, with the line each key was given on. */
 typedef struct parse_state {
     const char *path;
-    FILE *f;
-    int line;          /* line the reader returned last */
-    int line_cont;     /* that line starts with white space (an inih continuation line) */
+    gc_ini_lines in;   /* the file, the line the reader returned last and whether it was indented */
     int last_key;      /* key the handler saw last, or -1 */
     double v[K_COUNT][MAXV];
     int v_line[K_COUNT][MAXV]; /* the line each number was on */
@@ -134,47 +133,26 @@ static int section_known(const char *name)
     return 0;
 }
 
-/* A [section] header on a raw line: it must start in column 1 (an indented line is a continuation
- * for inih) and name a known section, even when no key follows it. */
-static void check_section_line(parse_state *s, const char *line)
-{
-    const char *p = line + strspn(line, " \t");
-    if (*p != '[')
-        return;
-    if (p != line) {
-        fail(s, s->line, -1, "a [section] header must start in column 1%s", "");
-        return;
-    }
-    char name[64];
-    const size_t len = strcspn(p + 1, "]\r\n");
-    if (p[1 + len] != ']' || len >= sizeof name)
-        return; /* inih reports the syntax error */
-    memcpy(name, p + 1, len);
-    name[len] = '\0';
-    if (!section_known(name))
-        fail(s, s->line, -1, "unknown section [%s] (known: motion turbulence augmentation washout platform can)",
-             name);
-}
-
-/* inih reader: fgets that counts lines, catches lines longer than inih's buffer and checks section
- * headers (inih does not tell the handler about a section without keys). */
+/* inih reader: counts lines, refuses lines longer than inih's buffer and checks [section] headers
+ * (they must start in column 1, since inih reads an indented line as a continuation, and name a
+ * known section, even one without keys). */
 static char *read_line(char *str, int num, void *stream)
 {
     parse_state *s = stream;
-    if (!fgets(str, num, s->f))
+    if (!gc_ini_fgets(str, num, &s->in))
         return NULL;
-    s->line++;
-    s->line_cont = (str[0] == ' ' || str[0] == '\t');
-    size_t len = strlen(str);
-    if (len == (size_t)num - 1 && str[len - 1] != '\n' && !feof(s->f)) {
-        int c;
-        while ((c = fgetc(s->f)) != EOF && c != '\n')
-            ;
+    if (s->in.too_long) {
         char d[32];
         snprintf(d, sizeof d, "%d", num - 2);
-        fail(s, s->line, -1, "line is longer than %s characters; split a long list over indented lines", d);
+        fail(s, s->in.line, -1, "line is longer than %s characters; split a long list over indented lines", d);
     }
-    check_section_line(s, str);
+    char name[64];
+    const int header = gc_ini_header(str, name, sizeof name);
+    if (header < 0)
+        fail(s, s->in.line, -1, "a [section] header must start in column 1%s", "");
+    else if (header > 0 && !section_known(name))
+        fail(s, s->in.line, -1, "unknown section [%s] (known: motion turbulence augmentation washout platform can)",
+             name);
     return str;
 }
 
@@ -219,16 +197,16 @@ static int parse_numbers(parse_state *s, int k, const char *value)
         if (end != p + len || len == 0 || overflow || !isfinite(x)) {
             char tok[48];
             snprintf(tok, sizeof tok, "%.*s%s", (int)(len < 40 ? len : 40), p, len > 40 ? "..." : "");
-            fail(s, s->line, k, "'%s' is not a finite number", tok);
+            fail(s, s->in.line, k, "'%s' is not a finite number", tok);
             return -1;
         }
         if (s->n[k] >= KEYS[k].count) {
             char d[96];
             snprintf(d, sizeof d, "%d (%s)", KEYS[k].count, KEYS[k].what);
-            fail(s, s->line, k, "too many numbers: expects %s", d);
+            fail(s, s->in.line, k, "too many numbers: expects %s", d);
             return -1;
         }
-        s->v_line[k][s->n[k]] = s->line;
+        s->v_line[k][s->n[k]] = s->in.line;
         s->v[k][s->n[k]++] = x;
         p += len;
     }
@@ -243,7 +221,7 @@ static int parse_choice(parse_state *s, int k, const char *value)
             if (strcasecmp(value, yes[i]) == 0) { s->v[k][0] = 1; s->n[k] = 1; return 0; }
             if (strcasecmp(value, no[i]) == 0) { s->v[k][0] = 0; s->n[k] = 1; return 0; }
         }
-        fail(s, s->line, k, "'%s' is not a boolean (true or false)", value);
+        fail(s, s->in.line, k, "'%s' is not a boolean (true or false)", value);
         return -1;
     }
     /* enum: choices "a|b|c", stored as the index */
@@ -259,7 +237,7 @@ static int parse_choice(parse_state *s, int k, const char *value)
     }
     char detail[128];
     snprintf(detail, sizeof detail, "'%s' is not one of %s", value, d->what);
-    fail(s, s->line, k, "%s", detail);
+    fail(s, s->in.line, k, "%s", detail);
     return -1;
 }
 
@@ -273,24 +251,24 @@ static int on_key(void *user, const char *section, const char *name, const char 
     if (!section_known) {
         char d[128];
         snprintf(d, sizeof d, "[%s]", section);
-        fail(s, s->line, -1, "unknown section %s (known: motion turbulence augmentation washout platform can)", d);
+        fail(s, s->in.line, -1, "unknown section %s (known: motion turbulence augmentation washout platform can)", d);
         return 0;
     }
     if (k < 0) {
         char d[512], known[400];
         known_keys(section, known, sizeof known);
         snprintf(d, sizeof d, "unknown key '%s' in [%s] (known: %s)", name, section, known);
-        fail(s, s->line, -1, "%s", d);
+        fail(s, s->in.line, -1, "%s", d);
         return 0;
     }
     const int numeric = KEYS[k].kind == K_NUM || KEYS[k].kind == K_INT;
     const int is_list = numeric && KEYS[k].count > 1;
-    if (s->line_cont && s->last_key == k) { /* inih passes an indented line as more of the last key */
+    if (s->in.indented && s->last_key == k) { /* inih passes an indented line as more of the last key */
         if (strchr(value, '='))
-            fail(s, s->line, k, "an indented 'key = value' line is read as more of this key: start key lines in "
+            fail(s, s->in.line, k, "an indented 'key = value' line is read as more of this key: start key lines in "
                  "column 1%s", "");
         else if (!is_list)
-            fail(s, s->line, k, "an indented line continues this key, which takes a single value%s", "");
+            fail(s, s->in.line, k, "an indented line continues this key, which takes a single value%s", "");
         else
             return parse_numbers(s, k, value) == 0;
         return 0;
@@ -299,19 +277,19 @@ static int on_key(void *user, const char *section, const char *name, const char 
     if (s->key_line[k]) {
         char d[32];
         snprintf(d, sizeof d, "%d", s->key_line[k]);
-        fail(s, s->line, k, "given twice (first on line %s)", d);
+        fail(s, s->in.line, k, "given twice (first on line %s)", d);
         return 0;
     }
-    s->key_line[k] = s->line;
+    s->key_line[k] = s->in.line;
     if (value[0] == '\0' && !is_list) { /* a list may start on the indented lines below */
-        fail(s, s->line, k, "missing value%s", "");
+        fail(s, s->in.line, k, "missing value%s", "");
         return 0;
     }
     if (numeric)
         return parse_numbers(s, k, value) == 0;
     if (KEYS[k].kind == K_STR) {
         if (strlen(value) >= sizeof s->str[k]) {
-            fail(s, s->line, k, "longer than 255 characters%s", "");
+            fail(s, s->in.line, k, "longer than 255 characters%s", "");
             return 0;
         }
         strcpy(s->str[k], value);
@@ -522,8 +500,8 @@ int gc_conf_load(gc_conf *c, const char *path, char *err, size_t err_len)
     s->err = err;
     s->err_len = err_len;
     s->last_key = -1;
-    s->f = path ? fopen(path, "r") : NULL;
-    if (!s->f) {
+    s->in.f = path ? fopen(path, "r") : NULL;
+    if (!s->in.f) {
         gc_errf(err, err_len, "%s: cannot open: %s", s->path, path ? strerror(errno) : "no path");
         goto out;
     }
@@ -543,8 +521,8 @@ int gc_conf_load(gc_conf *c, const char *path, char *err, size_t err_len)
         rc = check_conf(s, c);
     }
 out:
-    if (s->f)
-        fclose(s->f);
+    if (s->in.f)
+        fclose(s->in.f);
     free(s);
     return rc;
 }

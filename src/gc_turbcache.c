@@ -286,6 +286,15 @@ void gc_turbcache_path(const char *dir, const gc_turbcache_key *key, char *path,
         path[0] = '\0'; /* never hand out a truncated (wrong) name */
 }
 
+/* Whole rows per staging chunk: as many as STAGING_BYTES holds, at least one, at most all. */
+static size_t staging_rows(size_t rows, size_t row_bytes)
+{
+    size_t n = STAGING_BYTES / row_bytes;
+    if (n < 1)
+        n = 1;
+    return n > rows ? rows : n;
+}
+
 int gc_turbcache_load(gc_turbbox *b, const char *path, const gc_turbcache_key *key, char *err, size_t err_len)
 {
     uint64_t data_bytes;
@@ -365,13 +374,8 @@ int gc_turbcache_load(gc_turbbox *b, const char *path, const gc_turbcache_key *k
         goto out;
     }
 
-    const size_t n2 = (size_t)key->n[2], rows = (size_t)key->n[0] * (size_t)key->n[1];
-    const size_t row_bytes = n2 * sizeof(float);
-    size_t chunk_rows = STAGING_BYTES / row_bytes;
-    if (chunk_rows < 1)
-        chunk_rows = 1;
-    if (chunk_rows > rows)
-        chunk_rows = rows;
+    const size_t rows = (size_t)key->n[0] * (size_t)key->n[1], row_bytes = (size_t)key->n[2] * sizeof(float);
+    const size_t chunk_rows = staging_rows(rows, row_bytes);
     stage = malloc(chunk_rows * row_bytes); /* NULL: row by row straight into the box */
     cksum cs;
     cksum_init(&cs);
@@ -449,13 +453,8 @@ int gc_turbcache_save(const gc_turbbox *b, const char *path, const gc_turbcache_
     unsigned char *stage = NULL;
     if (fwrite(hdr, 1, sizeof hdr, f) != sizeof hdr)
         goto fail;
-    const size_t n2 = (size_t)key->n[2], rows = (size_t)key->n[0] * (size_t)key->n[1];
-    const size_t row_bytes = n2 * sizeof(float);
-    size_t chunk_rows = STAGING_BYTES / row_bytes;
-    if (chunk_rows < 1)
-        chunk_rows = 1;
-    if (chunk_rows > rows)
-        chunk_rows = rows;
+    const size_t rows = (size_t)key->n[0] * (size_t)key->n[1], row_bytes = (size_t)key->n[2] * sizeof(float);
+    const size_t chunk_rows = staging_rows(rows, row_bytes);
     stage = malloc(chunk_rows * row_bytes); /* NULL: row by row straight from the box */
     cksum cs;
     cksum_init(&cs);
