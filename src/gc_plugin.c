@@ -15,11 +15,12 @@
 #include "gc_washout.h"
 
 #define FK_MAX_ITER 8     /* warm-started Newton needs 1-3 */
-/* Block 2 (model = full): CVODE tolerances and the most internal steps one motion step may take */
+#define FK_TOL_M 1e-12    /* leg residual, m */
+/* Block 2 (model = full): CVODE tolerances (gc_flight's recommendation: 1e-8 took 5.7 internal steps a
+ * 2 ms frame in strong gusts for no accuracy that matters) and the most internal steps a motion step */
 #define BLOCK2_RTOL 1e-6
 #define BLOCK2_ATOL 1e-8
 #define BLOCK2_MAX_STEPS 50
-#define FK_TOL_M 1e-12    /* leg residual, m */
 
 struct gustcue_plugin {
     gc_conf conf;
