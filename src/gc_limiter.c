@@ -27,6 +27,7 @@ int gc_limiter_init(gc_limiter *l, const gc_limiter_params *p, double dt_s, cons
     l->hi_m = p->leg_max_m - LIM_MARGIN_M;
     l->v_max_mps = p->speed_max_mps * (1.0 - LIM_MARGIN_REL);
     l->a_max_mps2 = p->accel_max_mps2 * (1.0 - LIM_MARGIN_REL);
+    l->v_cap_mps = l->v_max_mps;
     l->dt_s = dt_s;
     for (int i = 0; i < GC_LEGS; i++) {
         if (!(L0_m[i] >= l->lo_m && L0_m[i] <= l->hi_m))
@@ -36,6 +37,11 @@ int gc_limiter_init(gc_limiter *l, const gc_limiter_params *p, double dt_s, cons
         l->Ld_prev_m[i] = L0_m[i];
     }
     return 0;
+}
+
+void gc_limiter_set_speed_cap(gc_limiter *l, double v_cap_mps)
+{
+    l->v_cap_mps = (v_cap_mps > 0.0 && v_cap_mps < l->v_max_mps) ? v_cap_mps : l->v_max_mps;
 }
 
 /* Largest speed (m/s) from which a leg surely stops within d_m at the acceleration limit, in whole
@@ -62,8 +68,11 @@ static unsigned limit_leg(gc_limiter *l, int i, double Ld_m, double *L_out_m)
     else if (e_m < 0.0)
         v_want = fmax(v_want, v_target - brake_speed(l, -e_m));
 
-    const double v_hi = fmin(fmin(v_prev + l->a_max_mps2 * dt, l->v_max_mps), brake_speed(l, l->hi_m - L));
-    const double v_lo = fmax(fmax(v_prev - l->a_max_mps2 * dt, -l->v_max_mps), -brake_speed(l, L - l->lo_m));
+    /* the speed cap: above it, slow down at the acceleration limit */
+    const double dv = l->a_max_mps2 * dt;
+    const double cap_hi = fmax(l->v_cap_mps, v_prev - dv), cap_lo = fmin(-l->v_cap_mps, v_prev + dv);
+    const double v_hi = fmin(fmin(v_prev + dv, fmin(l->v_max_mps, cap_hi)), brake_speed(l, l->hi_m - L));
+    const double v_lo = fmax(fmax(v_prev - dv, fmax(-l->v_max_mps, cap_lo)), -brake_speed(l, L - l->lo_m));
     /* v_lo <= v_hi holds by construction (see the header); if round-off ever inverts them, the stop wins. */
     const double v = fmin(fmax(v_want, v_lo), v_hi);
 

@@ -28,6 +28,7 @@ typedef struct gc_limiter_params {
 
 typedef struct gc_limiter {
     double lo_m, hi_m, v_max_mps, a_max_mps2, dt_s; /* tightened limits */
+    double v_cap_mps;                               /* a further speed cap (slow ramps), <= v_max_mps */
     double L_m[GC_LEGS], v_mps[GC_LEGS];            /* leg state */
     double Ld_prev_m[GC_LEGS];                      /* previous desired length, m */
 } gc_limiter;
@@ -36,6 +37,10 @@ typedef struct gc_limiter {
  * Returns 0, or -1 with a message. */
 int gc_limiter_init(gc_limiter *l, const gc_limiter_params *p, double dt_s, const double L0_m[GC_LEGS],
                     char *err, size_t err_len);
+
+/* Caps the leg speed below the limit (engage and park ramps); a leg moving faster slows down at the
+ * acceleration limit, never at once. A cap at or above the limit (or not positive) removes it. */
+void gc_limiter_set_speed_cap(gc_limiter *l, double v_cap_mps);
 
 /* One step towards the desired lengths Ld_m. Writes the commanded lengths and returns the bit mask of
  * the legs that were limited (bit i for leg i), 0 when every leg followed exactly (then L_m == Ld_m). */

@@ -184,6 +184,42 @@ static void test_saturating_leg_does_not_scale_others(void **state)
     assert_within_limits(&t);
 }
 
+/* A speed cap set while a leg runs at full speed: it slows at the acceleration limit to the cap, then
+ * holds it; removing the cap lets it speed up again. */
+static void test_speed_cap(void **state)
+{
+    (void)state;
+    gc_limiter l;
+    tracker t;
+    start(&l, &t);
+    double Ld[GC_LEGS], L[GC_LEGS];
+    for (int i = 0; i < GC_LEGS; i++)
+        Ld[i] = 1.73; /* far down: full speed */
+    for (int k = 0; k < 100; k++) {
+        gc_limiter_step(&l, Ld, L);
+        track(&t, L);
+    }
+    assert_true(fabs(t.v[0]) > 0.59);
+    gc_limiter_set_speed_cap(&l, 0.05);
+    int settled = -1;
+    for (int k = 0; k < 200; k++) {
+        gc_limiter_step(&l, Ld, L);
+        track(&t, L);
+        if (settled < 0 && fabs(fabs(t.v[0]) - 0.05) < 1e-9)
+            settled = k + 1;
+    }
+    assert_within_limits(&t);
+    /* from 0.6 to 0.05 m/s at 8 m/s^2: 0.069 s = 35 steps */
+    assert_true(settled >= 34 && settled <= 36);
+    assert_true(fabs(t.v[0]) <= 0.05 + 1e-9);
+    gc_limiter_set_speed_cap(&l, 0.0); /* removed */
+    for (int k = 0; k < 100; k++) {
+        gc_limiter_step(&l, Ld, L);
+        track(&t, L);
+    }
+    assert_within_limits(&t);
+}
+
 static void test_rejects_bad_limits(void **state)
 {
     (void)state;
@@ -212,6 +248,7 @@ int main(void)
         cmocka_unit_test(test_brakes_ahead_of_stop),
         cmocka_unit_test(test_jump_is_time_optimal_without_overshoot),
         cmocka_unit_test(test_saturating_leg_does_not_scale_others),
+        cmocka_unit_test(test_speed_cap),
         cmocka_unit_test(test_rejects_bad_limits),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
