@@ -47,7 +47,7 @@ BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 PLUGIN := $(BUILD)/gustcue.so
 HOST   := $(BUILD)/gustcue-host
 
-.PHONY: all check check-asan bench demo install uninstall clean deps
+.PHONY: all check check-asan bench demo install uninstall clean deps check-vcan-smoke
 all: $(PLUGIN) $(HOST)
 
 $(BUILD)/obj/%.o: src/%.c $(wildcard src/*.h) include/gustcue/gustcue.h
@@ -90,6 +90,23 @@ check: $(PLUGIN) $(HOST) $(TEST_BIN)
 
 check-asan:
 	$(MAKE) BUILD=build/asan SAN=1 check
+
+# vcan smoke test: natively when this kernel can create a vcan interface, else inside a QEMU VM with
+# Debian's kernel (tests/vm/run-in-vm.sh; first run downloads ~70 MB, see there).
+check-vcan-smoke:
+	@if ip link add dev vcan-probe type vcan 2>/dev/null; then \
+	    ip link delete dev vcan-probe; \
+	    echo "check-vcan-smoke: native vcan works: running the smoke test natively"; \
+	    made=; \
+	    if ! ip link show dev vcan0 >/dev/null 2>&1; then ip link add dev vcan0 type vcan && made=1; fi; \
+	    ip link set vcan0 up; \
+	    sh tests/vm/vcan-smoke.sh; rc=$$?; \
+	    if [ -n "$$made" ]; then ip link delete dev vcan0; fi; \
+	    exit $$rc; \
+	else \
+	    echo "check-vcan-smoke: no native vcan here (ip link add ... type vcan failed): running it in a VM"; \
+	    BUILD=$(BUILD) sh tests/vm/run-in-vm.sh sh tests/vm/vcan-smoke.sh; \
+	fi
 
 bench: $(PLUGIN) $(BENCH_BIN)
 	@$(BUILD)/bench/bench_frame $(PLUGIN) plugin.conf
