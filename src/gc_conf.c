@@ -29,7 +29,7 @@ typedef struct key_def {
 } key_def;
 
 enum {
-    K_RATE, K_THREAD, K_SOURCE,
+    K_RATE, K_THREAD, K_RTPRIO, K_SOURCE,
     K_INTENSITY, K_SIGMA, K_LSCALE, K_GRID, K_SPACING, K_SEED, K_PATCHY, K_KURT, K_PATCHLEN, K_SPAN, K_TAIL,
     K_CACHE, K_BACKGROUND, K_TTHREADS, K_AUG_INPUT, K_AUG_AIRCRAFT,
     K_AUG_EN, K_AUG_MODEL, K_AUG_GAIN, K_AUG_POLE, K_AUG_SCALE, K_AUG_HPZ,
@@ -44,6 +44,7 @@ enum {
 static const key_def KEYS[K_COUNT] = {
     [K_RATE] = {"motion", "rate_hz", K_NUM, 1, 50, 5000, 0, "Hz", 0, {500}},
     [K_THREAD] = {"motion", "thread", K_BOOL, 1, 0, 1, 0, "true|false", 0, {0}},
+    [K_RTPRIO] = {"motion", "rt_priority", K_INT, 1, 0, 99, 0, "-", 0, {80}},
     [K_SOURCE] = {"turbulence", "source", K_ENUM, 1, 0, 2, 0, "off|host|plugin", 0, {1}},
     [K_INTENSITY] = {"turbulence", "intensity", K_ENUM, 1, 0, 2, 0, "light|moderate|severe", 0, {1}},
     [K_SIGMA] = {"turbulence", "sigma_mps", K_NUM, 1, 0, 50, 1, "m/s", 0, {0}},
@@ -381,6 +382,7 @@ static void fill_conf(const parse_state *s, gc_conf *c)
     memset(c, 0, sizeof *c);
     c->rate_hz = s->v[K_RATE][0];
     c->thread = s->v[K_THREAD][0] != 0;
+    c->rt_priority = (int)s->v[K_RTPRIO][0];
     c->turb_source = (gc_turb_source)(int)s->v[K_SOURCE][0];
     static const double intensity_sigma_mps[3] = {1.05, 2.18, 6.35}; /* light, moderate, severe at 21,000 ft */
     gc_turb_params *t = &c->turb;
@@ -439,10 +441,7 @@ static void fill_conf(const parse_state *s, gc_conf *c)
 /* Cross-checks and features that this version does not have. */
 static int check_conf(parse_state *s, const gc_conf *c)
 {
-    if (c->thread)
-        fail(s, s->key_line[K_THREAD], K_THREAD,
-             "true needs the motion thread, which arrives with the CAN interface; use false%s", "");
-    else if (c->can_enabled)
+    if (c->can_enabled)
         fail(s, s->key_line[K_CAN_EN], K_CAN_EN, "true: the CAN interface is not in this version; use false%s", "");
     else if (s->key_line[K_SIGMA] && s->key_line[K_INTENSITY]) {
         char d[32];

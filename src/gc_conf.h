@@ -19,6 +19,7 @@ typedef enum gc_turb_source { GC_TURB_OFF = 0, GC_TURB_HOST = 1, GC_TURB_PLUGIN 
 typedef struct gc_conf {
     double rate_hz;                /* [motion] rate_hz, Hz */
     bool thread;                   /* [motion] thread */
+    int rt_priority;               /* [motion] rt_priority: SCHED_FIFO priority of the thread, 0 = none */
     gc_turb_source turb_source;    /* [turbulence] source */
     gc_turb_params turb;           /* [turbulence] the plugin's own field (used when source = plugin) */
     gc_augment_params augment;     /* [augmentation] */

@@ -3,14 +3,17 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "gc_augment.h"
 #include "gc_aircraft.h"
 #include "gc_conf.h"
 #include "gc_err.h"
 #include "gc_flight.h"
+#include "gc_handoff.h"
 #include "gc_hexapod.h"
 #include "gc_limiter.h"
+#include "gc_rtloop.h"
 #include "gc_turb.h"
 #include "gc_washout.h"
 
@@ -42,7 +45,21 @@ struct gustcue_plugin {
     gustcue_frame_out out;    /* last step's output */
     gc_step_observer observer;
     void *observer_user;
+    /* [motion] thread = true: the motion loop runs on its own thread, fed through lock-free hand-offs */
+    int threaded;
+    gc_rtloop loop;
+    gc_handoff to_thread;     /* host_input: the newest valid input */
+    gc_handoff to_host;       /* gustcue_frame_out: the newest output */
+    uint64_t host_resets;     /* host side only: RESETs asked for */
+    uint64_t thread_resets;   /* thread side only: RESETs done (each side writes only its own) */
+    gustcue_frame_out host_out; /* host side: the output returned last */
 };
+
+/* What the host frame hands to the motion thread. */
+typedef struct host_input {
+    gustcue_frame_in in;
+    uint64_t reset_seq;       /* changes when the host asked for a RESET (so none is lost) */
+} host_input;
 
 static int all_finite_within(const double *v, int n, double bound)
 {
@@ -76,6 +93,8 @@ static void reset_chain(gustcue_plugin *p)
         gc_flight_reset(p->block2);
     memset(&p->desired, 0, sizeof p->desired);
 }
+
+static int start_thread(gustcue_plugin *p, char *err, size_t err_len);
 
 #ifndef GC_SYSCONFDIR
 #define GC_SYSCONFDIR "/etc"
@@ -118,6 +137,9 @@ gustcue_plugin *gc_plugin_create(const char *conf_path, char *err, size_t err_le
     level_flight(&p->in);
     memcpy(p->out.leg_m, neutral_m, sizeof neutral_m);
     p->out.state = GUSTCUE_STATE_ACTIVE;
+    p->host_out = p->out;
+    if (c->thread && start_thread(p, sub, sizeof sub) != 0)
+        goto fail_sub;
     return p;
 fail_sub:
     gc_errf(err, err_len, "%s: %s", conf_path, sub);
@@ -128,6 +150,8 @@ fail:
 
 void gc_plugin_destroy(gustcue_plugin *p)
 {
+    if (p && p->threaded)
+        gc_rtloop_stop(&p->loop);
     if (p) {
         gc_turb_destroy(p->turb);
         gc_flight_destroy(p->block2);
@@ -243,6 +267,8 @@ static int steps_for(gustcue_plugin *p, double dt_s, uint32_t *faults)
     return (int)n;
 }
 
+static int frame_threaded(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame_out *out);
+
 int gc_plugin_frame(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame_out *out)
 {
     if (!p) {
@@ -252,9 +278,11 @@ int gc_plugin_frame(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame
     }
     if (!in || !out) {
         if (out)
-            *out = p->out;
+            *out = p->threaded ? p->host_out : p->out;
         return GUSTCUE_ERR_ARG;
     }
+    if (p->threaded)
+        return frame_threaded(p, in, out);
     uint32_t faults = 0u;
     int rc = GUSTCUE_OK;
     double dt_s = p->last_dt_s;
@@ -294,5 +322,69 @@ int gc_plugin_frame(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame
     }
     p->out.faults = faults;
     *out = p->out;
+    return rc;
+}
+
+/* ---- [motion] thread = true ---------------------------------------------------------------------- */
+
+/* One cycle of the motion thread: the newest input (if any), one motion step, the output published. */
+static void thread_cycle(void *user, double t_s)
+{
+    (void)t_s;
+    gustcue_plugin *p = user;
+    host_input hi;
+    if (gc_handoff_take(&p->to_thread, &hi)) {
+        p->in = hi.in;
+        p->since_input_s = 0.0;
+        if (hi.reset_seq != p->thread_resets) {
+            p->thread_resets = hi.reset_seq;
+            reset_chain(p);
+            if (p->turb)
+                gc_turb_enter(p->turb, hi.in.pos_I, hi.in.vel_I);
+        }
+    }
+    const int run_chain = !(p->in.flags & GUSTCUE_IN_PAUSED);
+    uint32_t faults = run_chain ? chain_step(p) : 0u;
+    faults |= limit_step(p);
+    p->out.state = run_chain ? GUSTCUE_STATE_ACTIVE : GUSTCUE_STATE_HOLD;
+    p->out.faults = faults;
+    if (p->observer)
+        p->observer(p->observer_user, &p->out);
+    gc_handoff_put(&p->to_host, &p->out);
+}
+
+static int start_thread(gustcue_plugin *p, char *err, size_t err_len)
+{
+    gc_handoff_init(&p->to_thread, sizeof(host_input));
+    gc_handoff_init(&p->to_host, sizeof(gustcue_frame_out));
+    if (gc_rtloop_start(&p->loop, p->conf.rate_hz, p->conf.rt_priority, thread_cycle, p, err, err_len) != 0)
+        return -1;
+    p->threaded = 1;
+    return 0;
+}
+
+/* frame() with the motion thread: hand the input over, return the newest output; never waits. */
+static int frame_threaded(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame_out *out)
+{
+    int rc = GUSTCUE_OK;
+    uint32_t faults = 0u;
+    if (input_valid(in)) {
+        if (in->flags & GUSTCUE_IN_RESET)
+            p->host_resets++;
+        const host_input hi = {*in, p->host_resets};
+        gc_handoff_put(&p->to_thread, &hi);
+    } else {
+        rc = GUSTCUE_ERR_INPUT;
+        faults |= GUSTCUE_FAULT_INPUT;
+    }
+    gc_handoff_take(&p->to_host, &p->host_out); /* unchanged when the thread has published nothing new */
+    *out = p->host_out;
+    out->faults |= faults;
+    if (!p->loop.realtime && p->conf.rt_priority > 0)
+        out->faults |= GUSTCUE_FAULT_NOT_RT;
+    if (p->turb) {
+        const gc_turb_state ts = gc_turb_state_now(p->turb);
+        out->faults |= ts == GC_TURB_PENDING ? GUSTCUE_FAULT_TURB_PENDING : ts == GC_TURB_FAILED ? GUSTCUE_FAULT_TURB_FAILED : 0u;
+    }
     return rc;
 }

@@ -624,8 +624,8 @@ static const t_bad_case BAD_CASES[] = {
      {"[washout] scale_x: ", "takes a single value"}},
     {"joint_out_of_range", T_LINE, "platform", "base_joints_m", "base_joints_m =  1.4369 -0.2289 60", 0,
      {"[platform] base_joints_m: joint 1 z = 60 m is outside [-50, 50]"}},
-    {"refused_thread", T_LINE, "motion", "thread", "thread = true", 0,
-     {"[motion] thread: true needs the motion thread", "use false"}},
+    {"rt_priority_range", T_LINE, "motion", "rt_priority", "rt_priority = 100", 0,
+     {"[motion] rt_priority: 100 is outside [0, 99]"}},
     {"refused_can", T_LINE, "can", "enabled", "enabled = true", 0,
      {"[can] enabled: true: the CAN interface is not in this version", "use false"}},
     /* [turbulence] */

@@ -12,6 +12,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "gc_aircraft.h"
@@ -576,6 +577,70 @@ static void test_plugin_turbulence_background(void **state)
     f->api->destroy(p);
 }
 
+/* ---- [motion] thread = true ------------------------------------------------------------------------ */
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* The motion thread: the host's frames only hand inputs over (never waiting: the slowest frame() is
+ * far below the 2 ms motion period); the platform moves; pause holds; a RESET followed at once by
+ * another frame is not lost; destroy joins. Timing on this shared VM is noisy, so the checks are on
+ * states and values, the frame cost bound is wide. */
+static void test_thread_mode(void **state)
+{
+    fixture *f = *state;
+    gustcue_plugin *p = create(f, conf_with(f, "motion", "thread", "true"));
+    gustcue_frame_in in;
+    gustcue_frame_out out;
+    double worst_frame_s = 0.0;
+    const double t0 = now_s();
+    for (int k = 0; k < 100; k++) { /* 1 s at ~100 Hz: a 0.5 m/s^2 pull-up from 0.2 s */
+        level(&in, k * 0.01, 0.01);
+        if (k >= 20)
+            in.f_pilot_B[2] = -GUSTCUE_G_MPS2 - 0.5;
+        const double a = now_s();
+        assert_int_equal(f->api->frame(p, &in, &out), GUSTCUE_OK);
+        worst_frame_s = fmax(worst_frame_s, now_s() - a);
+        usleep(10000);
+    }
+    print_message("thread mode: 100 frames in %.2f s, slowest frame() %.1f us, S_I1_z %.4f m, faults 0x%x\n",
+                  now_s() - t0, 1e6 * worst_frame_s, out.S_I1[2], out.faults);
+    assert_true(out.S_I1[2] < -0.01);  /* the pull-up moved the platform up (z down) */
+    assert_true(worst_frame_s < 2e-3); /* frame() never waited for the thread */
+    assert_int_equal(out.faults & GUSTCUE_FAULT_INPUT, 0);
+    /* pause: after the thread has seen it, the output stays put */
+    in.flags = GUSTCUE_IN_PAUSED;
+    f->api->frame(p, &in, &out);
+    usleep(20000);
+    gustcue_frame_out held;
+    f->api->frame(p, &in, &held);
+    usleep(20000);
+    f->api->frame(p, &in, &out);
+    assert_int_equal(out.state, GUSTCUE_STATE_HOLD);
+    assert_true(same(out.S_I1, held.S_I1, 3));
+    /* a RESET immediately followed by a plain frame: the chain is reset all the same, so in level
+     * flight S_I1 goes back to exactly 0 */
+    level(&in, 2.0, 0.01);
+    in.flags = GUSTCUE_IN_RESET;
+    f->api->frame(p, &in, &out);
+    in.flags = 0;
+    f->api->frame(p, &in, &out);
+    usleep(30000);
+    f->api->frame(p, &in, &out);
+    assert_true(out.S_I1[2] == 0.0 && out.S_I1[0] == 0.0);
+    /* a rejected input is still rejected in frame() */
+    in.f_pilot_B[0] = NAN;
+    assert_int_equal(f->api->frame(p, &in, &out), GUSTCUE_ERR_INPUT);
+    assert_true(out.faults & GUSTCUE_FAULT_INPUT);
+    const double d0 = now_s();
+    f->api->destroy(p);
+    assert_true(now_s() - d0 < 0.5);
+}
+
 /* ---- full-order block 2 --------------------------------------------------------------------------- */
 
 static const char *conf_full(fixture *f)
@@ -782,6 +847,7 @@ int main(void)
         cmocka_unit_test(test_sustained_specific_force_offset),
         cmocka_unit_test(test_plugin_turbulence),
         cmocka_unit_test(test_plugin_turbulence_background),
+        cmocka_unit_test(test_thread_mode),
         cmocka_unit_test(test_full_block2_reproduces_block1),
         cmocka_unit_test(test_full_block2_errors),
         cmocka_unit_test(test_one_million_hostile_frames),

@@ -71,6 +71,11 @@
  * Loading: the library is linked with -z nodelete, so it stays mapped after dlclose (FFTW, which it
  * uses to make turbulence, keeps process-wide state that must not be freed under a host that may use
  * FFTW too); a reload after dlclose gets the same image. Destroy every instance before dlclose.
+ * [motion] thread = true: the motion chain runs on the plugin's own fixed-rate thread (absolute
+ * CLOCK_MONOTONIC deadlines, SCHED_FIFO when permitted). frame() hands its input over and returns the
+ * newest output through lock-free hand-offs: it never waits for the thread, and the thread holds the
+ * newest input between host frames. Non-finite input is still rejected in frame(). A RESET is never
+ * lost, even when frames come faster than the thread takes them.
  * Threading: create/destroy are not real-time. frame() allocates nothing, takes no lock, does no I/O.
  * One plugin instance must not be used from two threads at once; separate instances are independent.
  */
@@ -121,6 +126,8 @@ enum gustcue_state {
 #define GUSTCUE_FAULT_TURB_FAILED  (1u << 6) /* source = plugin: the field could not be made; gusts stay 0 */
 #define GUSTCUE_FAULT_BLOCK2       (1u << 7) /* model = full: block 2's integrator failed on a step; its a_G
                                                 was 0 and block 2 went back to trim */
+#define GUSTCUE_FAULT_NOT_RT       (1u << 8) /* thread = true: the motion thread did not get SCHED_FIFO
+                                                (no privilege); it runs, with the default policy */
 
 /* Return codes of frame(): 0 on success, negative on error. */
 #define GUSTCUE_OK          0
