@@ -25,7 +25,7 @@ struct gc_turb {
     gc_flythrough fly;
     pthread_t thread;
     int thread_started;
-    volatile int cancel;
+    atomic_int cancel;       /* set by destroy, polled by the preparing thread */
     atomic_int state;  /* gc_turb_state */
     char status[1100]; /* written by the preparing thread before state leaves PENDING */
 };
@@ -108,6 +108,7 @@ gc_turb *gc_turb_create(const gc_turb_params *p, char *err, size_t err_len)
     if (t->p.threads < 1)
         t->p.threads = 1;
     atomic_init(&t->state, GC_TURB_PENDING);
+    atomic_init(&t->cancel, 0);
     gc_vk_init(&t->vk, p->sigma_mps, p->L_m);
     if (gc_turbbox_alloc(&t->box, &p->dims, err, err_len) != 0) {
         free(t);
@@ -132,7 +133,7 @@ void gc_turb_destroy(gc_turb *t)
     if (!t)
         return;
     if (t->thread_started) {
-        t->cancel = 1;
+        atomic_store_explicit(&t->cancel, 1, memory_order_release);
         pthread_join(t->thread, NULL);
     }
     gc_patchy_free(&t->patchy);

@@ -162,7 +162,7 @@ void gc_turbbox_fftw_setup(void)
     pthread_once(&fftw_once, fftw_setup);
 }
 
-int gc_turbbox_generate(gc_turbbox *b, const gc_vk *vk, uint64_t seed, int nthreads, const volatile int *cancel,
+int gc_turbbox_generate(gc_turbbox *b, const gc_vk *vk, uint64_t seed, int nthreads, atomic_int *cancel,
                         char *err, size_t err_len)
 {
     if (nthreads < 1)
@@ -170,7 +170,7 @@ int gc_turbbox_generate(gc_turbbox *b, const gc_vk *vk, uint64_t seed, int nthre
     if (nthreads > GC_TURB_MAX_THREADS)
         nthreads = GC_TURB_MAX_THREADS;
     fill_spectrum(b, vk, seed, nthreads);
-    if (cancel && *cancel)
+    if (cancel && atomic_load_explicit(cancel, memory_order_acquire))
         return gc_errf(err, err_len, "turbulence generation cancelled");
     /* Plan once, execute for each component. */
     gc_turbbox_fftw_setup();
@@ -181,12 +181,12 @@ int gc_turbbox_generate(gc_turbbox *b, const gc_vk *vk, uint64_t seed, int nthre
         return gc_errf(err, err_len, "turbulence generation: FFTW could not plan a %d x %d x %d transform", n[0],
                        n[1], n[2]);
     for (int c = 0; c < 3; c++) {
-        if (cancel && *cancel)
+        if (cancel && atomic_load_explicit(cancel, memory_order_acquire))
             break;
         fftwf_execute_dft_c2r(plan, (fftwf_complex *)b->u[c], b->u[c]);
     }
     fftwf_destroy_plan(plan);
-    if (cancel && *cancel)
+    if (cancel && atomic_load_explicit(cancel, memory_order_acquire))
         return gc_errf(err, err_len, "turbulence generation cancelled");
     return 0;
 }

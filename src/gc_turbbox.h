@@ -9,6 +9,7 @@
 #ifndef GC_TURBBOX_H
 #define GC_TURBBOX_H
 
+#include <stdatomic.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -28,9 +29,10 @@ void gc_turbbox_free(gc_turbbox *b);
 
 /* Fills the box with a frozen von Karman field for the seed (deterministic for a given seed, box and
  * model, whatever nthreads). Uses nthreads FFTW threads (>= 1). Not real-time: allocates FFTW plans.
- * *cancel (may be NULL) is polled between stages; when it becomes non-zero the function returns -1.
+ * *cancel (may be NULL; set by another thread) is polled between stages; when it becomes non-zero the
+ * function returns -1.
  * Returns 0, or -1 with a message. */
-int gc_turbbox_generate(gc_turbbox *b, const gc_vk *vk, uint64_t seed, int nthreads, const volatile int *cancel,
+int gc_turbbox_generate(gc_turbbox *b, const gc_vk *vk, uint64_t seed, int nthreads, atomic_int *cancel,
                         char *err, size_t err_len);
 
 /* FFTW's one-time, process-wide setup (threads, reentrant planner); call before any FFTW plan.

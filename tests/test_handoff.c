@@ -6,6 +6,7 @@
 #include <cmocka.h>
 
 #include <pthread.h>
+#include <stdatomic.h>
 #include <string.h>
 
 #include "gc_handoff.h"
@@ -38,7 +39,7 @@ static void test_single_thread(void **state)
 typedef struct shared {
     gc_handoff h;
     uint64_t n;
-    volatile int done;
+    atomic_int done; /* release/acquire: the last put happens before done is seen */
 } shared;
 
 static void *producer(void *arg)
@@ -51,7 +52,7 @@ static void *producer(void *arg)
             v.words[w] = i;
         gc_handoff_put(&s->h, &v);
     }
-    s->done = 1;
+    atomic_store_explicit(&s->done, 1, memory_order_release);
     return NULL;
 }
 
@@ -63,14 +64,14 @@ static void test_two_threads(void **state)
     static shared s; /* large: not on the stack */
     gc_handoff_init(&s.h, sizeof(value));
     s.n = 2000000;
-    s.done = 0;
+    atomic_init(&s.done, 0);
     pthread_t t;
     assert_int_equal(pthread_create(&t, NULL, producer, &s), 0);
     value got;
     uint64_t last = 0, takes = 0;
     int torn = 0, backwards = 0;
     for (;;) {
-        const int was_done = s.done;
+        const int was_done = atomic_load_explicit(&s.done, memory_order_acquire);
         if (gc_handoff_take(&s.h, &got)) {
             takes++;
             for (int w = 0; w < 40; w++)
