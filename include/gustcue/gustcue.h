@@ -102,8 +102,13 @@ extern "C" {
 #define GUSTCUE_IN_ON_GROUND 2u
 #define GUSTCUE_IN_RESET     4u
 
-/* gustcue_frame_out.state: the supervisor state. Without CAN the plugin is ACTIVE from create on and
- * HOLD while the host is paused; the CAN states arrive with the actuator interface. */
+/* gustcue_frame_out.state: the supervisor state. Without CAN ([can] enabled = false) the plugin is ACTIVE
+ * from create on and HOLD while the host is paused. With CAN: create() brings the drives to NMT
+ * operational (boot-up, SDO configuration; an error there fails create() with the node and object), the
+ * frames then go CONNECTING (CiA 402 enable sequence) -> ENGAGING (park pose to neutral at [can]
+ * ramp_speed_mps) -> ACTIVE (HOLD while paused); any drive fault or host silence -> PARKING -> FAULT or
+ * PARKED, which a host frame with RESET (and no fault left) takes back to CONNECTING. destroy() parks
+ * first (at most [can] park_timeout_s), then disables the drives. */
 enum gustcue_state {
     GUSTCUE_STATE_OFF        = 0, /* not commanding anything */
     GUSTCUE_STATE_CONNECTING = 1, /* bringing the drives up */
@@ -128,6 +133,22 @@ enum gustcue_state {
                                                 was 0 and block 2 went back to trim */
 #define GUSTCUE_FAULT_NOT_RT       (1u << 8) /* thread = true: the motion thread did not get SCHED_FIFO
                                                 (no privilege); it runs, with the default policy */
+/* [can] enabled = true: the actuator drives (CANopen CiA 402 CSP, see plugin.conf [can]). Any of these
+ * makes the supervisor park the platform (state PARKING, then FAULT; WATCHDOG ends in PARKED). While the
+ * state is PARKING-after-a-fault or FAULT, the causes and drives that stopped the motion are reported
+ * in every frame (latched until a host RESET re-engages); otherwise the bits say what holds now. */
+#define GUSTCUE_FAULT_DRIVE        (1u << 9)  /* a drive faulted: statusword fault / fault reaction, CSP
+                                                 following-error bit 13, or an EMCY with a non-zero code */
+#define GUSTCUE_FAULT_COMM         (1u << 10) /* a drive's heartbeat timed out, it left NMT operational, or
+                                                 it sent no TPDO for [can] tpdo_miss_max cycles */
+#define GUSTCUE_FAULT_FOLLOWING    (1u << 11) /* position actual beyond following_error_max_m of the target */
+#define GUSTCUE_FAULT_BUS          (1u << 12) /* bus-off error frame, or the interface refusing frames */
+#define GUSTCUE_FAULT_WATCHDOG     (1u << 13) /* no valid host frame for longer than [can] watchdog_ms */
+#define GUSTCUE_FAULT_STARTUP      (1u << 14) /* the drives' start-up (boot-up, SDO configuration) failed */
+#define GUSTCUE_FAULT_LEG_SHIFT    24         /* bits 24..29: the drives concerned, bit 24 + i = leg i
+                                                 (node node_ids[i] of [can]); all six for a bus-off */
+#define GUSTCUE_FAULT_LEG(i)       (1u << (GUSTCUE_FAULT_LEG_SHIFT + (i)))
+#define GUSTCUE_FAULT_LEGS_MASK    (0x3Fu << GUSTCUE_FAULT_LEG_SHIFT)
 
 /* Return codes of frame(): 0 on success, negative on error. */
 #define GUSTCUE_OK          0
