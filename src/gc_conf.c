@@ -25,7 +25,7 @@ typedef struct key_def {
     int lo_open;
     const char *what;     /* what the numbers are, for messages; or the enum choices "a|b|c" */
     int required;
-    double def[3];        /* default for keys with count <= 3 that are not required */
+    double def[6];        /* default for keys with count <= 6 that are not required */
 } key_def;
 
 enum {
@@ -35,7 +35,9 @@ enum {
     K_AUG_EN, K_AUG_MODEL, K_AUG_GAIN, K_AUG_POLE, K_AUG_SCALE, K_AUG_HPZ,
     K_SX, K_SY, K_SZ, K_SP, K_SQ, K_SR, K_HPX, K_HPY, K_HPZ, K_HPP, K_HPQ, K_HPR, K_TILT_LP, K_TILT_RATE,
     K_BASE, K_TOP, K_NEUTRAL, K_LMIN, K_LMAX, K_LSPEED, K_LACC, K_PILOT,
-    K_CAN_EN,
+    K_CAN_EN, K_CAN_IF, K_CAN_NODES, K_CAN_BITRATE, K_CAN_CPM, K_CAN_OFFSET, K_CAN_SYNC, K_CAN_HBP, K_CAN_HBT,
+    K_CAN_SDOT, K_CAN_BOOTT, K_CAN_RETRIES, K_CAN_FOLLOW, K_CAN_TPDO_MISS, K_CAN_PARK, K_CAN_RAMP, K_CAN_WD,
+    K_CAN_PARKT,
     K_COUNT
 };
 
@@ -91,6 +93,23 @@ static const key_def KEYS[K_COUNT] = {
     [K_LACC] = {"platform", "leg_accel_max_mps2", K_NUM, 1, 0, 500, 1, "m/s^2", 1, {0}},
     [K_PILOT] = {"platform", "pilot_offset_m", K_NUM, 3, -10, 10, 0, "x y z in F_S, m", 1, {0}},
     [K_CAN_EN] = {"can", "enabled", K_BOOL, 1, 0, 1, 0, "true|false", 0, {0}},
+    [K_CAN_IF] = {"can", "interface", K_STR, 1, 0, 0, 0, "a SocketCAN interface name", 0, {0}},
+    [K_CAN_NODES] = {"can", "node_ids", K_INT, 6, 1, 127, 0, "six node ids 1..127, leg 1 first", 0, {1, 2, 3, 4, 5, 6}},
+    [K_CAN_BITRATE] = {"can", "bitrate", K_INT, 1, 10000, 1000000, 0, "bit/s", 0, {1000000}},
+    [K_CAN_CPM] = {"can", "counts_per_m", K_NUM, 1, -1e9, 1e9, 0, "counts/m", 0, {1000000}},
+    [K_CAN_OFFSET] = {"can", "position_offset_m", K_NUM, 1, -50, 50, 0, "m", 0, {0}},
+    [K_CAN_SYNC] = {"can", "sync_period_us", K_INT, 1, 200, 20000, 0, "us", 0, {0}},
+    [K_CAN_HBP] = {"can", "heartbeat_producer_ms", K_INT, 1, 1, 65535, 0, "ms", 0, {100}},
+    [K_CAN_HBT] = {"can", "heartbeat_timeout_ms", K_INT, 1, 1, 65535, 0, "ms", 0, {250}},
+    [K_CAN_SDOT] = {"can", "sdo_timeout_ms", K_INT, 1, 1, 10000, 0, "ms", 0, {100}},
+    [K_CAN_BOOTT] = {"can", "boot_timeout_ms", K_INT, 1, 1, 60000, 0, "ms", 0, {2000}},
+    [K_CAN_RETRIES] = {"can", "startup_retries", K_INT, 1, 0, 10, 0, "-", 0, {1}},
+    [K_CAN_FOLLOW] = {"can", "following_error_max_m", K_NUM, 1, 0, 1, 1, "m", 0, {0.02}},
+    [K_CAN_TPDO_MISS] = {"can", "tpdo_miss_max", K_INT, 1, 1, 1000, 0, "cycles", 0, {10}},
+    [K_CAN_PARK] = {"can", "park_leg_m", K_NUM, 1, 0, 50, 1, "m", 0, {0}},
+    [K_CAN_RAMP] = {"can", "ramp_speed_mps", K_NUM, 1, 0, 10, 1, "m/s", 0, {0.1}},
+    [K_CAN_WD] = {"can", "watchdog_ms", K_INT, 1, 1, 10000, 0, "ms", 0, {250}},
+    [K_CAN_PARKT] = {"can", "park_timeout_s", K_NUM, 1, 0, 600, 1, "s", 0, {10}},
 };
 
 /* Parse state: raw values per key, with the line each key was given on. */
@@ -428,6 +447,31 @@ static void fill_conf(const parse_state *s, gc_conf *c)
     for (int j = 0; j < 3; j++)
         c->pilot_offset_m[j] = s->v[K_PILOT][j];
     c->can_enabled = s->v[K_CAN_EN][0] != 0;
+    gc_can_conf *cc = &c->can;
+    const char *ifn = s->key_line[K_CAN_IF] ? s->str[K_CAN_IF] : "can0";
+    const size_t ifn_len = strlen(ifn) < sizeof cc->interface ? strlen(ifn) : sizeof cc->interface - 1;
+    memcpy(cc->interface, ifn, ifn_len); /* a longer name is refused by check_can */
+    cc->interface[ifn_len] = '\0';
+    for (int i = 0; i < GC_CANBUS_NODES; i++)
+        cc->bus.node_ids[i] = (uint8_t)s->v[K_CAN_NODES][i];
+    cc->bitrate_bps = s->v[K_CAN_BITRATE][0];
+    cc->bus.counts_per_m = s->v[K_CAN_CPM][0];
+    cc->bus.position_offset_m = s->v[K_CAN_OFFSET][0];
+    cc->bus.sync_period_us = s->key_line[K_CAN_SYNC] ? (uint32_t)s->v[K_CAN_SYNC][0] : (uint32_t)lround(1e6 / c->rate_hz);
+    cc->bus.heartbeat_producer_ms = (uint16_t)s->v[K_CAN_HBP][0];
+    cc->bus.heartbeat_timeout_ms = (uint32_t)s->v[K_CAN_HBT][0];
+    cc->bus.sdo_timeout_ms = (uint32_t)s->v[K_CAN_SDOT][0];
+    cc->bus.boot_timeout_ms = (uint32_t)s->v[K_CAN_BOOTT][0];
+    cc->bus.sdo_poll_interval_us = 0;
+    cc->bus.write_sync_period = 1;
+    cc->bus.following_error_max_m = s->v[K_CAN_FOLLOW][0];
+    cc->bus.startup_retries = (unsigned)s->v[K_CAN_RETRIES][0];
+    cc->bus.tpdo_miss_max = (unsigned)s->v[K_CAN_TPDO_MISS][0];
+    cc->park_leg_m = s->key_line[K_CAN_PARK] ? s->v[K_CAN_PARK][0]
+                                             : c->legs.leg_min_m + 0.05 * (c->legs.leg_max_m - c->legs.leg_min_m);
+    cc->ramp_speed_mps = s->v[K_CAN_RAMP][0];
+    cc->watchdog_s = s->v[K_CAN_WD][0] * 1e-3;
+    cc->park_timeout_s = s->v[K_CAN_PARKT][0];
     c->augment_full = (int)s->v[K_AUG_MODEL][0] == 1;
     /* a relative data-file path is relative to the configuration file's directory */
     const char *name = s->str[K_AUG_AIRCRAFT], *slash = strrchr(s->path, '/');
@@ -438,12 +482,128 @@ static void fill_conf(const parse_state *s, gc_conf *c)
     } /* else left empty: check_conf reports it */
 }
 
-/* Cross-checks and features that this version does not have. */
-static int check_conf(parse_state *s, const gc_conf *c)
+/* The line to blame for key k: where it was given, else where [can] enabled was. */
+static int can_line(const parse_state *s, int k)
 {
-    if (c->can_enabled)
-        fail(s, s->key_line[K_CAN_EN], K_CAN_EN, "true: the CAN interface is not in this version; use false%s", "");
-    else if (s->key_line[K_SIGMA] && s->key_line[K_INTENSITY]) {
+    return s->key_line[k] ? s->key_line[k] : s->key_line[K_CAN_EN];
+}
+
+/* [can] cross-checks (only with enabled = true). The bus load is computed into c. */
+static int check_can(parse_state *s, gc_conf *c, const gc_hexapod *h)
+{
+    gc_can_conf *cc = &c->can;
+    const gc_canbus_params *b = &cc->bus;
+    char d[320];
+    const char *ifn = s->key_line[K_CAN_IF] ? s->str[K_CAN_IF] : "can0";
+    if (strlen(ifn) == 0 || strlen(ifn) > 15 || strpbrk(ifn, "/ \t")) {
+        fail(s, can_line(s, K_CAN_IF), K_CAN_IF, "'%s' is not an interface name (1..15 characters, no '/' or blank)", ifn);
+        return -1;
+    }
+    for (int i = 0; i < GC_CANBUS_NODES; i++)
+        for (int j = 0; j < i; j++)
+            if (b->node_ids[i] == b->node_ids[j]) {
+                snprintf(d, sizeof d, "node %u is given twice (legs %d and %d)", (unsigned)b->node_ids[i], j + 1, i + 1);
+                fail(s, can_line(s, K_CAN_NODES), K_CAN_NODES, "%s", d);
+                return -1;
+            }
+    if (!(fabs(b->counts_per_m) >= 1000.0)) {
+        snprintf(d, sizeof d, "%g counts/m: at least 1000 in magnitude (1 mm resolution); negative reverses", b->counts_per_m);
+        fail(s, can_line(s, K_CAN_CPM), K_CAN_CPM, "%s", d);
+        return -1;
+    }
+    const double ends_m[2] = {c->legs.leg_min_m, c->legs.leg_max_m};
+    for (int i = 0; i < 2; i++) {
+        const double counts = (ends_m[i] - b->position_offset_m) * b->counts_per_m;
+        if (fabs(counts) > 2147483647.0) {
+            snprintf(d, sizeof d, "leg %g m is %.0f counts with position_offset_m = %g m: outside int32", ends_m[i], counts,
+                     b->position_offset_m);
+            fail(s, can_line(s, K_CAN_CPM), K_CAN_CPM, "%s", d);
+            return -1;
+        }
+    }
+    const double step_us = 1e6 / c->rate_hz;
+    if (fabs(b->sync_period_us - step_us) > 1e-6 * step_us) {
+        snprintf(d, sizeof d, "%u us must equal the motion step 1e6 / [motion] rate_hz = %.6g us (one SYNC a step)",
+                 (unsigned)b->sync_period_us, step_us);
+        fail(s, can_line(s, K_CAN_SYNC), K_CAN_SYNC, "%s", d);
+        return -1;
+    }
+    uint8_t mant;
+    int8_t expo;
+    if (gc_co_interp_period(b->sync_period_us, &mant, &expo) != 0) {
+        snprintf(d, sizeof d, "%u us has no exact CiA 402 interpolation period (0x60C2: mantissa 1..255 x 10^-3..-6 s)",
+                 (unsigned)b->sync_period_us);
+        fail(s, can_line(s, K_CAN_SYNC), K_CAN_SYNC, "%s", d);
+        return -1;
+    }
+    if (b->heartbeat_timeout_ms < 1.5 * b->heartbeat_producer_ms) {
+        snprintf(d, sizeof d, "%u ms must be at least 1.5 x heartbeat_producer_ms = %u ms (one lost heartbeat is no fault)",
+                 (unsigned)b->heartbeat_timeout_ms, (unsigned)b->heartbeat_producer_ms);
+        fail(s, can_line(s, K_CAN_HBT), K_CAN_HBT, "%s", d);
+        return -1;
+    }
+    const double lo_m = c->legs.leg_min_m + 1e-3, hi_m = c->legs.leg_max_m - 1e-3;
+    if (!(cc->park_leg_m >= lo_m && cc->park_leg_m <= hi_m)) {
+        snprintf(d, sizeof d, "%g m must be within 1 mm of the stroke [leg_min_m, leg_max_m] = [%g, %g] m, inside it",
+                 cc->park_leg_m, c->legs.leg_min_m, c->legs.leg_max_m);
+        fail(s, can_line(s, K_CAN_PARK), K_CAN_PARK, "%s", d);
+        return -1;
+    }
+    double park_m[GC_LEGS];
+    for (int i = 0; i < GC_LEGS; i++)
+        park_m[i] = cc->park_leg_m;
+    gc_pose pose = {{0, 0, 0}, {0, 0, 0}};
+    if (gc_hexapod_fk(h, park_m, &pose, 50, 1e-9) < 0) {
+        snprintf(d, sizeof d, "%g m: no platform pose has all six legs at this length", cc->park_leg_m);
+        fail(s, can_line(s, K_CAN_PARK), K_CAN_PARK, "%s", d);
+        return -1;
+    }
+    if (cc->ramp_speed_mps > c->legs.speed_max_mps) {
+        snprintf(d, sizeof d, "%g m/s is above [platform] leg_speed_max_mps = %g m/s", cc->ramp_speed_mps,
+                 c->legs.speed_max_mps);
+        fail(s, can_line(s, K_CAN_RAMP), K_CAN_RAMP, "%s", d);
+        return -1;
+    }
+    if (cc->watchdog_s < 2.0 / c->rate_hz) {
+        snprintf(d, sizeof d, "%g ms is shorter than two motion steps (%g ms)", cc->watchdog_s * 1e3, 2e3 / c->rate_hz);
+        fail(s, can_line(s, K_CAN_WD), K_CAN_WD, "%s", d);
+        return -1;
+    }
+    /* the longest park: the whole stroke at the ramp speed, plus the acceleration phases and a second */
+    const double stroke_m = c->legs.leg_max_m - c->legs.leg_min_m;
+    const double need_s = stroke_m / cc->ramp_speed_mps + cc->ramp_speed_mps / c->legs.accel_max_mps2 + 1.0;
+    if (cc->park_timeout_s < need_s) {
+        snprintf(d, sizeof d, "%g s is shorter than the longest park (the %g m stroke at %g m/s, + 1 s: %.2f s)",
+                 cc->park_timeout_s, stroke_m, cc->ramp_speed_mps, need_s);
+        fail(s, can_line(s, K_CAN_PARKT), K_CAN_PARKT, "%s", d);
+        return -1;
+    }
+    const gc_co_busload_cfg lc = {cc->bitrate_bps, 1e6 / b->sync_period_us, GC_CANBUS_NODES, 1, 6, 6,
+                                  (double)b->heartbeat_producer_ms};
+    gc_co_busload load;
+    char sub[160];
+    if (gc_co_busload_compute(&lc, &load, sub, sizeof sub) != 0) {
+        fail(s, can_line(s, K_CAN_BITRATE), K_CAN_BITRATE, "%s", sub);
+        return -1;
+    }
+    cc->busload_worst_pct = load.worst_pct;
+    cc->busload_nominal_pct = load.nominal_pct;
+    if (load.worst_pct > 80.0) {
+        snprintf(d, sizeof d,
+                 "the traffic (SYNC + 6 RPDO1 + 6 TPDO1 every %u us, 6 heartbeats every %u ms) loads the bus to %.1f %% "
+                 "worst case (%.1f %% nominal) at %.0f bit/s; at most 80 %%: raise bitrate or sync_period_us",
+                 (unsigned)b->sync_period_us, (unsigned)b->heartbeat_producer_ms, load.worst_pct, load.nominal_pct,
+                 cc->bitrate_bps);
+        fail(s, can_line(s, K_CAN_BITRATE), K_CAN_BITRATE, "%s", d);
+        return -1;
+    }
+    return 0;
+}
+
+/* Cross-checks between keys. */
+static int check_conf(parse_state *s, gc_conf *c)
+{
+    if (s->key_line[K_SIGMA] && s->key_line[K_INTENSITY]) {
         char d[32];
         snprintf(d, sizeof d, "%d", s->key_line[K_INTENSITY]);
         fail(s, s->key_line[K_SIGMA], K_SIGMA, "give sigma_mps or intensity, not both (intensity is on line %s)", d);
@@ -486,7 +646,7 @@ static int check_conf(parse_state *s, const gc_conf *c)
         fail(s, s->key_line[K_NEUTRAL], K_NEUTRAL, "%s", sub);
         return -1;
     }
-    return 0;
+    return c->can_enabled ? check_can(s, c, &h) : 0;
 }
 
 int gc_conf_load(gc_conf *c, const char *path, char *err, size_t err_len)

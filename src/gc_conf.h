@@ -9,12 +9,25 @@
 #include <stddef.h>
 
 #include "gc_augment.h"
+#include "gc_canbus.h"
 #include "gc_hexapod.h"
 #include "gc_limiter.h"
 #include "gc_turb.h"
 #include "gc_washout.h"
 
 typedef enum gc_turb_source { GC_TURB_OFF = 0, GC_TURB_HOST = 1, GC_TURB_PLUGIN = 2 } gc_turb_source;
+
+/* [can]: the six actuator drives (CANopen CiA 402 CSP). */
+typedef struct gc_can_conf {
+    char interface[16];            /* SocketCAN interface (IFNAMSIZ) */
+    gc_canbus_params bus;          /* node ids, timing, position scaling, following error */
+    double bitrate_bps;            /* bus bit rate, bit/s (for the bus-load check) */
+    double park_leg_m;             /* park pose: every leg at this length, m */
+    double ramp_speed_mps;         /* engage and park ramp speed, m/s */
+    double watchdog_s;             /* host silence that parks, s */
+    double park_timeout_s;         /* destroy() waits at most this for the park, s */
+    double busload_worst_pct, busload_nominal_pct; /* of the configured traffic, % */
+} gc_can_conf;
 
 typedef struct gc_conf {
     double rate_hz;                /* [motion] rate_hz, Hz */
@@ -31,6 +44,7 @@ typedef struct gc_conf {
     gc_limiter_params legs;        /* [platform] leg_min_m leg_max_m leg_speed_max_mps leg_accel_max_mps2 */
     double pilot_offset_m[3];      /* [platform] pilot reference point in F_S, m */
     bool can_enabled;              /* [can] enabled */
+    gc_can_conf can;               /* [can] (filled even when not enabled) */
 } gc_conf;
 
 /* Reads and checks path (every value range, the cross-checks between keys, the platform geometry and

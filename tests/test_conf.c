@@ -626,8 +626,6 @@ static const t_bad_case BAD_CASES[] = {
      {"[platform] base_joints_m: joint 1 z = 60 m is outside [-50, 50]"}},
     {"rt_priority_range", T_LINE, "motion", "rt_priority", "rt_priority = 100", 0,
      {"[motion] rt_priority: 100 is outside [0, 99]"}},
-    {"refused_can", T_LINE, "can", "enabled", "enabled = true", 0,
-     {"[can] enabled: true: the CAN interface is not in this version", "use false"}},
     /* [turbulence] */
     {"turb_grid_odd", T_LINE, "turbulence", "grid", "grid = 8192 31 32", 0,
      {"[turbulence] grid: every count must be even"}},
@@ -676,6 +674,112 @@ static void run_bad_case(void **state)
     t_check_err(err, path, line, bc->needles);
 }
 
+/* --- [can] --- */
+
+#define t_near(a, b, tol) t_near_at((a), (b), (tol), #a, __LINE__)
+static void t_near_at(double a, double b, double tol, const char *what, int line)
+{
+    if (!(fabs(a - b) <= tol))
+        fail_msg("line %d: %s = %.17g, expected %.17g +- %g", line, what, a, b, tol);
+}
+
+/* The shipped file with [can] enabled = true, then one more edit (NULL: none); the result. */
+static int t_can_load(const char *section, const char *key, const char *line, gc_conf *c, char *err, size_t err_len,
+                      int *edit_line)
+{
+    char *on = t_splice(g_shipped, t_find_entry(g_shipped, "can", "enabled", false), "enabled = true");
+    if (key && strcmp(key, "counts_per_m") == 0 && strstr(line, "1e9")) { /* with a leg of 2.2 m at 0 counts */
+        char *off = t_splice(on, t_find_entry(on, "can", "position_offset_m", false), "position_offset_m = -0.1");
+        free(on);
+        on = off;
+    }
+    char *text = on;
+    *edit_line = 0;
+    if (key) {
+        const t_entry e = t_find_entry(on, section, key, false);
+        *edit_line = e.line;
+        text = t_splice(on, e, line);
+        free(on);
+    }
+    char path[T_PATH_LEN];
+    const int rc = t_load_text(text, c, err, err_len, path, sizeof path);
+    free(text);
+    return rc;
+}
+
+/* enabled = true loads with the shipped values; the bus load is the closed-form figure. */
+static void test_can_enabled_loads(void **state)
+{
+    (void)state;
+    gc_conf c;
+    char err[T_ERR_LEN];
+    int line;
+    if (t_can_load(NULL, NULL, NULL, &c, err, sizeof err, &line) != 0)
+        fail_msg("%s", err);
+    assert_true(c.can_enabled);
+    assert_string_equal(c.can.interface, "can0");
+    for (int i = 0; i < 6; i++)
+        assert_int_equal(c.can.bus.node_ids[i], i + 1);
+    assert_int_equal(c.can.bus.sync_period_us, 2000);
+    assert_int_equal(c.can.bus.heartbeat_producer_ms, 100);
+    assert_int_equal(c.can.bus.heartbeat_timeout_ms, 250);
+    t_near(c.can.bus.counts_per_m, 1e6, 0.0);
+    t_near(c.can.park_leg_m, 1.75, 0.0);
+    t_near(c.can.watchdog_s, 0.25, 1e-15);
+    /* per 2 ms cycle: SYNC (0 bytes: 47 bits, 55 with stuff bits) + 12 PDOs of 6 bytes (95, 115);
+     * heartbeats: 6 x 10/s of 1 byte (55, 65); at 1 Mbit/s */
+    const double worst_pct = ((55.0 + 12 * 115.0) * 500.0 + 6 * 10 * 65.0) / 1e6 * 100.0;
+    const double nominal_pct = ((47.0 + 12 * 95.0) * 500.0 + 6 * 10 * 55.0) / 1e6 * 100.0;
+    t_near(c.can.busload_worst_pct, worst_pct, 1e-9);
+    t_near(c.can.busload_nominal_pct, nominal_pct, 1e-9);
+    /* the SYNC period defaults to the motion step */
+    if (t_can_load("can", "sync_period_us", "; none", &c, err, sizeof err, &line) != 0)
+        fail_msg("%s", err);
+    assert_int_equal(c.can.bus.sync_period_us, 2000);
+    if (t_can_load("can", "park_leg_m", "; none", &c, err, sizeof err, &line) != 0)
+        fail_msg("%s", err);
+    t_near(c.can.park_leg_m, 1.727 + 0.05 * (2.134 - 1.727), 1e-12);
+}
+
+typedef struct t_can_case {
+    const char *key, *line, *needle;
+} t_can_case;
+
+/* Every [can] cross-check, on its own line. */
+static void test_can_refusals(void **state)
+{
+    (void)state;
+    static const t_can_case CASES[] = {
+        {"bitrate", "bitrate = 500000", "loads the bus to 144.3 % worst case (119.4 % nominal) at 500000 bit/s; at most 80 %"},
+        {"node_ids", "node_ids = 1 2 3 4 5 3", "node 3 is given twice (legs 3 and 6)"},
+        {"node_ids", "node_ids = 1 2 3 4 5 128", "128 is outside [1, 127]"},
+        {"node_ids", "node_ids = 1 2 3 4 5", "expects 6 numbers"},
+        {"interface", "interface = can0/x", "'can0/x' is not an interface name"},
+        {"interface", "interface = averyveryverylongname", "is not an interface name"},
+        {"counts_per_m", "counts_per_m = 10", "at least 1000 in magnitude"},
+        {"counts_per_m", "counts_per_m = 1e9", "outside int32"},
+        {"sync_period_us", "sync_period_us = 1000", "1000 us must equal the motion step"},
+        {"heartbeat_timeout_ms", "heartbeat_timeout_ms = 120", "at least 1.5 x heartbeat_producer_ms = 100 ms"},
+        {"park_leg_m", "park_leg_m = 1.7", "must be within 1 mm of the stroke"},
+        {"park_leg_m", "park_leg_m = 2.1339", "must be within 1 mm of the stroke"},
+        {"ramp_speed_mps", "ramp_speed_mps = 0.7", "above [platform] leg_speed_max_mps = 0.6"},
+        {"watchdog_ms", "watchdog_ms = 3", "shorter than two motion steps"},
+        {"park_timeout_s", "park_timeout_s = 4", "shorter than the longest park"},
+        {"following_error_max_m", "following_error_max_m = 0", "is outside (0, 1]"},
+    };
+    for (size_t k = 0; k < sizeof CASES / sizeof CASES[0]; k++) {
+        gc_conf c;
+        char err[T_ERR_LEN], want[64];
+        int line;
+        const int rc = t_can_load("can", CASES[k].key, CASES[k].line, &c, err, sizeof err, &line);
+        if (rc != -1)
+            fail_msg("%s: loaded", CASES[k].line);
+        snprintf(want, sizeof want, ":%d: [can] %s: ", line, CASES[k].key);
+        if (!strstr(err, want) || !strstr(err, CASES[k].needle))
+            fail_msg("%s: got \"%s\", want \"%s\" and \"%s\"", CASES[k].line, err, want, CASES[k].needle);
+    }
+}
+
 /* A denormal is a finite number; a list may start on the indented line after "key =". */
 static void test_underflow_and_list_below_key(void **state)
 {
@@ -707,6 +811,8 @@ int main(void)
         cmocka_unit_test(test_missing_file),
         cmocka_unit_test(test_err_buffer),
         cmocka_unit_test(test_underflow_and_list_below_key),
+        cmocka_unit_test(test_can_enabled_loads),
+        cmocka_unit_test(test_can_refusals),
     };
     enum { N_FIXED = sizeof fixed / sizeof fixed[0] };
     struct CMUnitTest tests[N_FIXED + T_N_BAD];
