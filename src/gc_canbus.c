@@ -33,6 +33,7 @@ static void nodes_reset(gc_canbus *bus)
         gc_cia402_init(&n->drv, 0, 0);
     }
     bus->ready = 0;
+    bus->engaged = 0;
 }
 
 int gc_canbus_init(gc_canbus *bus, gc_can_transport *t, const gc_canbus_params *params, char *err,
@@ -305,7 +306,14 @@ static void running(gc_canbus *bus, int enable, const double *legs_m, gc_canbus_
     for (int i = 0; i < GC_CANBUS_NODES; i++)
         all_ready &= drive_ready(&bus->n[i]);
     bus->ready = all_ready;
-    const int tracking = all_ready && enable && legs_m != NULL;
+    /* engaged: every drive was ready together with enable; it stays while enable and legs do, so when
+     * one drive drops out (a fault) the others keep following the commanded legs (the park ramp) and
+     * never fall back to an old hold position */
+    if (!enable || !legs_m)
+        bus->engaged = 0;
+    else if (all_ready)
+        bus->engaged = 1;
+    const int tracking = bus->engaged;
     uint16_t cw[GC_CANBUS_NODES];
     int32_t tg[GC_CANBUS_NODES];
     for (int i = 0; i < GC_CANBUS_NODES; i++) {
@@ -325,7 +333,7 @@ static void running(gc_canbus *bus, int enable, const double *legs_m, gc_canbus_
         if (s != GC_402_OPERATION_ENABLED)
             n->hold = n->actual;
         int32_t t = n->hold;
-        if (tracking) {
+        if (tracking && s == GC_402_OPERATION_ENABLED) {
             t = n->target; /* a non-finite leg keeps the previous target */
             int32_t c = t;
             if (gc_cia402_leg_to_counts(&bus->scale, legs_m[i], &c) >= 0) {
@@ -334,6 +342,7 @@ static void running(gc_canbus *bus, int enable, const double *legs_m, gc_canbus_
                 else
                     t = c;
             }
+            n->hold = t; /* should tracking stop, the drive holds where it was sent last */
         }
         tg[i] = t;
         n->target = t;
@@ -345,7 +354,7 @@ static void running(gc_canbus *bus, int enable, const double *legs_m, gc_canbus_
     bus->tx_this += (unsigned)(bus->tp->counters.tx_frames - before);
     bus->tx_dropped += bus->tp->counters.tx_dropped - drop_before;
     if (st) {
-        st->tracking = tracking;
+        st->tracking = tracking && all_ready;
         memcpy(st->controlword, cw, sizeof cw);
         memcpy(st->target_counts, tg, sizeof tg);
     }
@@ -385,7 +394,7 @@ int gc_canbus_cycle(gc_canbus *bus, uint64_t now_us, int enable, const double le
     else
         running(bus, enable, legs_m, st);
     if (bus->phase != GC_CANBUS_RUNNING)
-        bus->ready = 0;
+        bus->ready = bus->engaged = 0;
 
     /* faults */
     uint32_t f_sw = 0, f_emcy = 0, f_nmt = 0, f_follow = 0, f_tpdo = 0, f_hb = 0, f_bo = 0;

@@ -25,6 +25,10 @@
  *          start of the cycle and enable is set ("tracking"): round((legs_m[i] - offset) * counts_per_m).
  *          A commanded leg that is more than following_error_max_m from the actual leg is NOT sent (the
  *          previous target is kept) and raises that node's following-error bit: no jumps.
+ *        - once engaged (all were ready together, with enable and legs), a drive that drops out of
+ *          Operation enabled (a fault) is sent its position actual while the others keep following
+ *          legs_m (so they can park); engagement ends when enable or legs_m is withdrawn, and a drive
+ *          that stops tracking holds its last target.
  *
  * Faults (st->drive_faults, bit i = params.node_ids[i]; the causes are also reported separately):
  *   statusword fault / fault reaction / CSP following-error bit 13; EMCY with code != 0 (until an EMCY
@@ -129,6 +133,7 @@ typedef struct gc_canbus {
     uint64_t cycles, busoff_cycle;
     uint32_t busoff_pending;  /* nodes still to be heard from after a bus-off */
     int ready;                /* all ready as of the end of the last cycle */
+    int engaged;              /* all were ready with enable and legs; kept while enable and legs are */
     uint64_t tx_dropped, rx_backlog_cycles, rx_ignored;
     unsigned tx_this;
     char msg[256];            /* first start-up error */
