@@ -1,12 +1,17 @@
 #include "gc_plugin.h"
 
 #include <math.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
 #include "gc_augment.h"
 #include "gc_aircraft.h"
+#include "gc_can.h"
+#include "gc_canbus.h"
+#include "gc_canopen.h"
+#include "gc_cia402.h"
 #include "gc_conf.h"
 #include "gc_err.h"
 #include "gc_flight.h"
@@ -14,6 +19,7 @@
 #include "gc_hexapod.h"
 #include "gc_limiter.h"
 #include "gc_rtloop.h"
+#include "gc_supervisor.h"
 #include "gc_turb.h"
 #include "gc_washout.h"
 
@@ -24,6 +30,14 @@
 #define BLOCK2_RTOL 1e-6
 #define BLOCK2_ATOL 1e-8
 #define BLOCK2_MAX_STEPS 50
+/* [can]: a ramp leg within this of its target has arrived, m */
+#define CAN_SETTLE_M 1e-4
+/* [can]: after a host RESET re-engages, a drive's own fault (statusword, EMCY) is given this long to be
+ * reset by the enable sequence (fault reset, then 0x06 0x07 0x0F) before it counts again, s */
+#define CAN_FAULT_RESET_S 0.5
+/* [can]: destroy() gives the drives this long to leave Operation enabled once parked, s */
+#define CAN_DISABLE_S 0.5
+#define ALL_LEGS 0x3Fu
 
 struct gustcue_plugin {
     gc_conf conf;
@@ -53,6 +67,27 @@ struct gustcue_plugin {
     uint64_t host_resets;     /* host side only: RESETs asked for */
     uint64_t thread_resets;   /* thread side only: RESETs done (each side writes only its own) */
     gustcue_frame_out host_out; /* host side: the output returned last */
+    /* [can] enabled = true: the drives, their bus and the supervisor (used only by the thread that runs
+     * the motion steps: frame() without the motion thread, else the motion thread; create and destroy
+     * when no motion step can run) */
+    int with_can;
+    gc_plugin_hooks hooks;
+    gc_can_socket sock;       /* the SocketCAN transport, unless hooks.can replaced it */
+    int sock_open;
+    gc_can_transport *tp;
+    gc_canbus bus;
+    gc_canbus_status cst;     /* the last cycle's status */
+    gc_supervisor sup;
+    gc_supervisor_out sout;   /* the last step's decisions */
+    double park_legs_m[GC_LEGS], neutral_legs_m[GC_LEGS];
+    uint64_t can_now_us;      /* time of the next CAN cycle, us */
+    uint64_t thread_base_us;  /* thread mode: can_now_us when the thread started */
+    double silence_s;         /* frame mode: host silence the supervisor sees, s */
+    double thread_silence_s;  /* thread mode: motion time since the last input taken, s */
+    double connecting_s;      /* time in CONNECTING since it was entered, s */
+    uint32_t latched;         /* fault bits (causes and legs) of the park in progress or done */
+    atomic_int shutdown;      /* thread mode: destroy asks the thread to park */
+    atomic_int parked_done;   /* thread mode: the thread has parked and disabled the drives */
 };
 
 /* What the host frame hands to the motion thread. */
@@ -96,6 +131,240 @@ static void reset_chain(gustcue_plugin *p)
 
 static int start_thread(gustcue_plugin *p, char *err, size_t err_len);
 
+/* ---- [can]: the drives ---------------------------------------------------------------------------- */
+
+static uint64_t mono_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;
+}
+
+/* Sleeps until the absolute CLOCK_MONOTONIC time t_us (create and destroy only). */
+static void sleep_until_us(uint64_t t_us)
+{
+    const struct timespec ts = {(time_t)(t_us / 1000000u), (long)(t_us % 1000000u) * 1000L};
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR) {
+    }
+}
+
+/* One CAN cycle at p->can_now_us: the test hook, then the bus; the time moves on one SYNC period. */
+static void can_cycle(gustcue_plugin *p, int enable, const double *legs_m)
+{
+    if (p->hooks.on_cycle)
+        p->hooks.on_cycle(p->hooks.user, p->can_now_us);
+    gc_canbus_cycle(&p->bus, p->can_now_us, enable, legs_m, &p->cst);
+    p->can_now_us += p->conf.can.bus.sync_period_us;
+}
+
+/* The GUSTCUE_FAULT_* cause bits and leg bits of what the bus reports now (not the watchdog). */
+static uint32_t can_fault_bits(const gc_canbus_status *st)
+{
+    uint32_t bits = 0u, legs = st->drive_faults;
+    if (st->fault_statusword | st->fault_emcy)
+        bits |= GUSTCUE_FAULT_DRIVE;
+    if (st->fault_heartbeat | st->fault_nmt | st->fault_tpdo)
+        bits |= GUSTCUE_FAULT_COMM;
+    if (st->fault_following)
+        bits |= GUSTCUE_FAULT_FOLLOWING;
+    if (st->fault_busoff)
+        bits |= GUSTCUE_FAULT_BUS;
+    if (st->phase == GC_CANBUS_ERROR) {
+        bits |= GUSTCUE_FAULT_STARTUP;
+        legs = ALL_LEGS;
+    }
+    return bits | (legs & ALL_LEGS) << GUSTCUE_FAULT_LEG_SHIFT;
+}
+
+/* The drives (bit i = leg i) whose faults the supervisor acts on this step. */
+static uint32_t can_fault_legs(const gustcue_plugin *p)
+{
+    const gc_canbus_status *st = &p->cst;
+    uint32_t legs = st->drive_faults;
+    if (st->phase == GC_CANBUS_ERROR)
+        legs = ALL_LEGS;
+    const uint32_t state = p->sup.state;
+    if (state == GUSTCUE_STATE_FAULT || state == GUSTCUE_STATE_PARKED)
+        return 0u; /* a RESET always tries again: what still holds then parks at once from CONNECTING */
+    if (state == GUSTCUE_STATE_CONNECTING && p->connecting_s < CAN_FAULT_RESET_S) {
+        /* the enable sequence is resetting the drives' own faults */
+        const uint32_t own = st->fault_statusword | st->fault_emcy;
+        legs = (st->drive_faults & ~own) | (st->fault_heartbeat | st->fault_nmt | st->fault_tpdo | st->fault_following |
+                                            st->fault_busoff);
+        if (st->phase == GC_CANBUS_ERROR)
+            legs = ALL_LEGS;
+    }
+    return legs & ALL_LEGS;
+}
+
+static int init_limiter_at(gustcue_plugin *p, const double legs_m[GC_LEGS])
+{
+    double L0_m[GC_LEGS];
+    const double lo_m = p->conf.legs.leg_min_m + 2e-6, hi_m = p->conf.legs.leg_max_m - 2e-6;
+    for (int i = 0; i < GC_LEGS; i++)
+        L0_m[i] = fmin(hi_m, fmax(lo_m, legs_m[i])); /* a drive outside the stroke is brought inside */
+    return gc_limiter_init(&p->limiter, &p->conf.legs, p->step_s, L0_m, NULL, 0);
+}
+
+static uint32_t limit_legs(gustcue_plugin *p, const double Ld_m[GC_LEGS], const gc_pose *desired);
+static uint32_t limit_step(gustcue_plugin *p);
+
+/* One motion step with the drives: the supervisor on the last cycle's status, the chain or a ramp, the
+ * limiter, then the CAN cycle that sends this step's legs. */
+typedef struct can_ctl {
+    double since_host_s;      /* host silence, s */
+    int paused;               /* the host's PAUSED flag (HOLD) */
+    int advance;              /* the chain may advance (valid, unpaused input) */
+    int reset, shutdown;      /* the host's RESET flag; destroy */
+} can_ctl;
+
+static uint32_t chain_step(gustcue_plugin *p);
+
+static uint32_t can_motion_step(gustcue_plugin *p, const can_ctl *ctl)
+{
+    gustcue_frame_out *o = &p->out;
+    const uint32_t before = p->sup.state;
+    const int watchdog = ctl->since_host_s > p->conf.can.watchdog_s;
+    const gc_supervisor_in si = {p->cst.drives_ready, can_fault_legs(p), ctl->since_host_s, ctl->paused, ctl->reset,
+                                 ctl->shutdown, o->leg_m};
+    gc_supervisor_step(&p->sup, &si, &p->sout);
+    const gc_supervisor_out *so = &p->sout;
+    const uint32_t state = so->state;
+    const uint32_t now_bits = can_fault_bits(&p->cst) | (watchdog ? GUSTCUE_FAULT_WATCHDOG : 0u);
+    uint32_t faults = 0u;
+
+    if (state == GUSTCUE_STATE_CONNECTING && before != GUSTCUE_STATE_CONNECTING) {
+        /* re-engaging after a host RESET: a lost node, a bus-off or a failed start-up starts the bus
+         * again (NMT reset communication, boot-up, SDO); a drive's own fault is reset by enabling */
+        if (p->latched & (GUSTCUE_FAULT_COMM | GUSTCUE_FAULT_BUS | GUSTCUE_FAULT_STARTUP) ||
+            p->cst.phase == GC_CANBUS_ERROR)
+            gc_canbus_restart(&p->bus);
+        p->latched = 0u;
+        p->connecting_s = 0.0;
+    }
+    if (state == GUSTCUE_STATE_CONNECTING)
+        p->connecting_s += p->step_s;
+    if (state == GUSTCUE_STATE_PARKING && before != GUSTCUE_STATE_PARKING)
+        p->latched = now_bits;
+    else if (state == GUSTCUE_STATE_PARKING && p->sup.after_fault)
+        p->latched |= now_bits & ~GUSTCUE_FAULT_WATCHDOG; /* more drives may fail while parking */
+
+    if (so->reset_chain)
+        reset_chain(p);
+    gc_limiter_set_speed_cap(&p->limiter, so->speed_cap_mps);
+    if (so->run_chain) {
+        if (ctl->advance && !ctl->paused)
+            faults |= chain_step(p);
+        faults |= limit_step(p);
+    } else if (state == GUSTCUE_STATE_CONNECTING) {
+        /* the legs are where the drives are (held there by the bus until every drive is enabled) */
+        if ((p->cst.have_actual & ALL_LEGS) == ALL_LEGS && init_limiter_at(p, p->cst.legs_actual_m) == 0)
+            faults |= limit_legs(p, p->limiter.L_m, NULL);
+    } else if (so->target_legs_m) {
+        faults |= limit_legs(p, so->target_legs_m, NULL) & ~GUSTCUE_FAULT_LIMITED; /* a ramp is limited by design */
+    }
+    can_cycle(p, so->enable_drives, o->leg_m);
+    o->state = state;
+    const int parked = state == GUSTCUE_STATE_PARKING || state == GUSTCUE_STATE_PARKED || state == GUSTCUE_STATE_FAULT;
+    return faults | now_bits | (parked ? p->latched : 0u);
+}
+
+/* create(): the transport, the bus and the supervisor; the drives' start-up (NMT reset communication,
+ * boot-up, SDO configuration, NMT start) runs here, paced at the SYNC period, so that a drive that does
+ * not answer is a create() error naming the node and the object. */
+static int can_create(gustcue_plugin *p, char *err, size_t err_len)
+{
+    const gc_can_conf *cc = &p->conf.can;
+    char sub[256];
+    if (p->hooks.can) {
+        p->tp = p->hooks.can;
+    } else {
+        if (gc_can_socket_open(&p->sock, cc->interface, cc->bus.node_ids, GC_CANBUS_NODES, sub, sizeof sub) != 0)
+            return gc_errf(err, err_len, "[can] interface %s: %s", cc->interface, sub), -1;
+        p->sock_open = 1;
+        p->tp = &p->sock.tp;
+    }
+    if (gc_canbus_init(&p->bus, p->tp, &cc->bus, sub, sizeof sub) != 0)
+        return gc_errf(err, err_len, "[can] %s", sub), -1;
+    gc_supervisor_params sp = {1, {0}, {0}, cc->ramp_speed_mps, cc->watchdog_s, CAN_SETTLE_M};
+    for (int i = 0; i < GC_LEGS; i++) {
+        p->park_legs_m[i] = sp.park_legs_m[i] = cc->park_leg_m;
+        sp.neutral_legs_m[i] = p->neutral_legs_m[i];
+    }
+    gc_supervisor_init(&p->sup, &sp);
+    p->sout.state = p->sup.state;
+    if (init_limiter_at(p, p->park_legs_m) != 0)
+        return gc_errf(err, err_len, "[can] park_leg_m: the limiter refused it"), -1;
+    (void)limit_legs(p, p->park_legs_m, NULL);
+    p->out.state = p->sup.state;
+    p->with_can = 1;
+
+    /* the bound: every attempt's boot-up wait and its SDO transfers one after another, and a second */
+    const gc_canbus_params *b = &cc->bus;
+    const double attempt_s = (b->boot_timeout_ms + 64.0 * b->sdo_timeout_ms) * 1e-3 + 0.1;
+    const double limit_s = (1.0 + b->startup_retries) * attempt_s + 1.0;
+    const uint64_t n_max = (uint64_t)ceil(limit_s * 1e6 / b->sync_period_us);
+    uint64_t deadline_us = mono_us();
+    p->can_now_us = p->hooks.no_sleep ? 0u : deadline_us;
+    for (uint64_t k = 0; k < n_max; k++) {
+        can_cycle(p, 0, NULL);
+        if (p->cst.phase == GC_CANBUS_RUNNING)
+            return 0;
+        if (p->cst.phase == GC_CANBUS_ERROR)
+            return gc_errf(err, err_len, "[can] the drives did not start on %s: %s",
+                           p->hooks.can ? "the given transport" : cc->interface, p->cst.message), -1;
+        if (!p->hooks.no_sleep) {
+            deadline_us += b->sync_period_us;
+            sleep_until_us(deadline_us);
+        }
+    }
+    return gc_errf(err, err_len, "[can] the drives did not start on %s within %.1f s (phase %s)",
+                   p->hooks.can ? "the given transport" : cc->interface, limit_s, gc_canbus_phase_name(p->cst.phase)),
+           -1;
+}
+
+static int any_drive_enabled(const gustcue_plugin *p)
+{
+    for (int i = 0; i < GC_CANBUS_NODES; i++)
+        if ((p->cst.have_actual >> i & 1u) &&
+            gc_cia402_decode(p->cst.statusword[i]) == GC_402_OPERATION_ENABLED)
+            return 1;
+    return 0;
+}
+
+/* Parks (the supervisor's shutdown ramp) and disables the drives, within park_timeout_s +
+ * CAN_DISABLE_S of cycles; returns when done. Paced at the SYNC period unless sleep is 0. */
+static void can_park_and_disable(gustcue_plugin *p, int sleep)
+{
+    const double limit_s = p->conf.can.park_timeout_s + CAN_DISABLE_S;
+    const uint64_t n_max = (uint64_t)ceil(limit_s / p->step_s);
+    uint64_t deadline_us = mono_us();
+    const can_ctl ctl = {0.0, 0, 0, 0, 1};
+    for (uint64_t k = 0; k < n_max; k++) {
+        (void)can_motion_step(p, &ctl);
+        const uint32_t st = p->sup.state;
+        if ((st == GUSTCUE_STATE_PARKED || st == GUSTCUE_STATE_FAULT) && !any_drive_enabled(p))
+            break;
+        if (sleep) {
+            deadline_us += p->conf.can.bus.sync_period_us;
+            sleep_until_us(deadline_us);
+        }
+    }
+}
+
+/* After the park: NMT pre-operational to every drive (no more PDOs expected), then the transport closed. */
+static void can_close(gustcue_plugin *p)
+{
+    if (p->tp && p->bus.phase == GC_CANBUS_RUNNING) {
+        gc_can_frame f;
+        if (gc_co_nmt(&f, GC_CO_NMT_PREOP, 0) == 0)
+            (void)gc_can_send(p->tp, &f);
+    }
+    if (p->sock_open)
+        gc_can_close(&p->sock.tp);
+    p->sock_open = 0;
+}
+
 #ifndef GC_SYSCONFDIR
 #define GC_SYSCONFDIR "/etc"
 #endif
@@ -103,14 +372,22 @@ static int start_thread(gustcue_plugin *p, char *err, size_t err_len);
 
 gustcue_plugin *gc_plugin_create(const char *conf_path, char *err, size_t err_len)
 {
+    return gc_plugin_create_hooked(conf_path, NULL, err, err_len);
+}
+
+gustcue_plugin *gc_plugin_create_hooked(const char *conf_path, const gc_plugin_hooks *hooks, char *err,
+                                        size_t err_len)
+{
     if (!conf_path)
         conf_path = GC_DEFAULT_CONF;
     gustcue_plugin *p = calloc(1, sizeof *p);
-    char sub[256];
+    char sub[512];
     if (!p) {
         gc_errf(err, err_len, "gustcue: out of memory");
         return NULL;
     }
+    if (hooks)
+        p->hooks = *hooks;
     if (gc_conf_load(&p->conf, conf_path, err, err_len) != 0)
         goto fail;
     const gc_conf *c = &p->conf;
@@ -136,7 +413,10 @@ gustcue_plugin *gc_plugin_create(const char *conf_path, char *err, size_t err_le
     }
     level_flight(&p->in);
     memcpy(p->out.leg_m, neutral_m, sizeof neutral_m);
+    memcpy(p->neutral_legs_m, neutral_m, sizeof neutral_m);
     p->out.state = GUSTCUE_STATE_ACTIVE;
+    if (c->can_enabled && can_create(p, sub, sizeof sub) != 0)
+        goto fail_sub;
     p->host_out = p->out;
     if (c->thread && start_thread(p, sub, sizeof sub) != 0)
         goto fail_sub;
@@ -148,10 +428,19 @@ fail:
     return NULL;
 }
 
+static void wait_parked_by_thread(gustcue_plugin *p);
+
 void gc_plugin_destroy(gustcue_plugin *p)
 {
+    if (p && p->threaded && p->with_can)
+        wait_parked_by_thread(p);
     if (p && p->threaded)
         gc_rtloop_stop(&p->loop);
+    if (p && p->with_can) {
+        if (!p->threaded || !atomic_load(&p->parked_done))
+            can_park_and_disable(p, !p->hooks.no_sleep); /* the thread is stopped: this thread is the bus's now */
+        can_close(p);
+    }
     if (p) {
         gc_turb_destroy(p->turb);
         gc_flight_destroy(p->block2);
@@ -227,18 +516,21 @@ static uint32_t chain_step(gustcue_plugin *p)
     return faults | GUSTCUE_FAULT_INTERNAL;
 }
 
-/* Limits the desired pose in actuator space into p->commanded and the output's pose and legs. */
-static uint32_t limit_step(gustcue_plugin *p)
+/* Limits the desired legs Ld_m in actuator space into p->commanded and the output's pose and legs. desired:
+ * the pose Ld_m came from (used as the commanded pose when no leg was limited), or NULL (the pose is then
+ * the forward kinematics of the legs). */
+static uint32_t limit_legs(gustcue_plugin *p, const double Ld_m[GC_LEGS], const gc_pose *desired)
 {
     gustcue_frame_out *o = &p->out;
-    double Ld_m[GC_LEGS], L_m[GC_LEGS];
+    double L_m[GC_LEGS];
     uint32_t faults = 0u;
-    gc_hexapod_ik(&p->hexapod, &p->desired, Ld_m);
-    if (gc_limiter_step(&p->limiter, Ld_m, L_m) == 0u) {
-        p->commanded = p->desired;
+    const unsigned limited = gc_limiter_step(&p->limiter, Ld_m, L_m);
+    if (limited == 0u && desired) {
+        p->commanded = *desired;
         memcpy(o->leg_m, L_m, sizeof L_m);
     } else {
-        faults |= GUSTCUE_FAULT_LIMITED;
+        if (limited)
+            faults |= GUSTCUE_FAULT_LIMITED;
         gc_pose pose = p->commanded; /* warm start: the legs moved by at most v_max dt */
         if (gc_hexapod_fk(&p->hexapod, L_m, &pose, FK_MAX_ITER, FK_TOL_M) >= 0) {
             p->commanded = pose;
@@ -251,6 +543,14 @@ static uint32_t limit_step(gustcue_plugin *p)
     memcpy(o->S_I, p->commanded.pos_m, sizeof o->S_I);
     memcpy(o->beta_S, p->commanded.euler_rad, sizeof o->beta_S);
     return faults;
+}
+
+/* Limits the desired pose (the chain's output). */
+static uint32_t limit_step(gustcue_plugin *p)
+{
+    double Ld_m[GC_LEGS];
+    gc_hexapod_ik(&p->hexapod, &p->desired, Ld_m);
+    return limit_legs(p, Ld_m, &p->desired);
 }
 
 /* Host time to whole motion steps; the remainder carries over. */
@@ -287,13 +587,16 @@ int gc_plugin_frame(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame
     int rc = GUSTCUE_OK;
     double dt_s = p->last_dt_s;
     int run_chain = 0;
+    int reset = 0;
     if (input_valid(in)) {
         p->in = *in;
         p->since_input_s = 0.0;
         dt_s = in->dt_s;
         p->last_dt_s = dt_s;
+        p->silence_s = dt_s; /* the gap this frame ends */
         run_chain = !(in->flags & GUSTCUE_IN_PAUSED);
-        if (in->flags & GUSTCUE_IN_RESET) {
+        reset = (in->flags & GUSTCUE_IN_RESET) != 0;
+        if (reset) {
             reset_chain(p);
             if (p->turb)
                 gc_turb_enter(p->turb, in->pos_I, in->vel_I); /* a reposition: fly on from here */
@@ -304,12 +607,20 @@ int gc_plugin_frame(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame
         rc = GUSTCUE_ERR_INPUT;
         if (in->dt_s >= 0.0 && in->dt_s <= 3600.0)
             dt_s = in->dt_s;
+        p->silence_s += dt_s; /* invalid frames do not feed the watchdog */
     }
     const int n = steps_for(p, dt_s, &faults);
-    p->out.state = (run_chain || rc != GUSTCUE_OK) ? GUSTCUE_STATE_ACTIVE : GUSTCUE_STATE_HOLD;
+    if (!p->with_can)
+        p->out.state = (run_chain || rc != GUSTCUE_OK) ? GUSTCUE_STATE_ACTIVE : GUSTCUE_STATE_HOLD;
+    const can_ctl ctl = {p->silence_s, rc == GUSTCUE_OK && !run_chain, run_chain, reset, 0};
     for (int k = 0; k < n; k++) {
-        uint32_t step_faults = run_chain ? chain_step(p) : 0u;
-        step_faults |= limit_step(p);
+        uint32_t step_faults;
+        if (p->with_can) {
+            step_faults = can_motion_step(p, &ctl);
+        } else {
+            step_faults = run_chain ? chain_step(p) : 0u;
+            step_faults |= limit_step(p);
+        }
         faults |= step_faults;
         if (p->observer) {
             p->out.faults = step_faults;
@@ -330,13 +641,15 @@ int gc_plugin_frame(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame
 /* One cycle of the motion thread: the newest input (if any), one motion step, the output published. */
 static void thread_cycle(void *user, double t_s)
 {
-    (void)t_s;
     gustcue_plugin *p = user;
     host_input hi;
+    int reset = 0;
     if (gc_handoff_take(&p->to_thread, &hi)) {
         p->in = hi.in;
         p->since_input_s = 0.0;
+        p->thread_silence_s = 0.0;
         if (hi.reset_seq != p->thread_resets) {
+            reset = 1;
             p->thread_resets = hi.reset_seq;
             reset_chain(p);
             if (p->turb)
@@ -344,17 +657,42 @@ static void thread_cycle(void *user, double t_s)
         }
     }
     const int run_chain = !(p->in.flags & GUSTCUE_IN_PAUSED);
-    uint32_t faults = run_chain ? chain_step(p) : 0u;
-    faults |= limit_step(p);
-    p->out.state = run_chain ? GUSTCUE_STATE_ACTIVE : GUSTCUE_STATE_HOLD;
+    uint32_t faults;
+    if (p->with_can) {
+        p->can_now_us = p->thread_base_us + (uint64_t)llround(t_s * 1e6);
+        const can_ctl ctl = {p->thread_silence_s, !run_chain, run_chain, reset, atomic_load(&p->shutdown)};
+        p->thread_silence_s += p->step_s;
+        faults = can_motion_step(p, &ctl);
+        const uint32_t st = p->sup.state;
+        if (ctl.shutdown && (st == GUSTCUE_STATE_PARKED || st == GUSTCUE_STATE_FAULT) && !any_drive_enabled(p))
+            atomic_store(&p->parked_done, 1);
+    } else {
+        faults = run_chain ? chain_step(p) : 0u;
+        faults |= limit_step(p);
+        p->out.state = run_chain ? GUSTCUE_STATE_ACTIVE : GUSTCUE_STATE_HOLD;
+    }
     p->out.faults = faults;
     if (p->observer)
         p->observer(p->observer_user, &p->out);
     gc_handoff_put(&p->to_host, &p->out);
 }
 
+/* destroy() with the motion thread: the thread parks and disables the drives, for at most
+ * park_timeout_s + CAN_DISABLE_S (polled every 10 ms); this thread only waits. */
+static void wait_parked_by_thread(gustcue_plugin *p)
+{
+    atomic_store(&p->shutdown, 1);
+    const double limit_s = p->conf.can.park_timeout_s + CAN_DISABLE_S;
+    const uint64_t t0_us = mono_us();
+    while (!atomic_load(&p->parked_done) && (double)(mono_us() - t0_us) * 1e-6 < limit_s) {
+        const struct timespec ts = {0, 10000000L};
+        nanosleep(&ts, NULL);
+    }
+}
+
 static int start_thread(gustcue_plugin *p, char *err, size_t err_len)
 {
+    p->thread_base_us = p->can_now_us;
     gc_handoff_init(&p->to_thread, sizeof(host_input));
     gc_handoff_init(&p->to_host, sizeof(gustcue_frame_out));
     if (gc_rtloop_start(&p->loop, p->conf.rate_hz, p->conf.rt_priority, thread_cycle, p, err, err_len) != 0)
