@@ -1,13 +1,15 @@
 /* gustcue-host: a small driver host for the gustcue plugin.
  *
  *   gustcue-host --plugin build/gustcue.so --conf FILE --rate HZ --duration S --input SPEC
- *                [--aircraft FILE.ini [--scenario NAME]] [--realtime] --out run.csv [--quiet]
+ *                [--aircraft FILE.ini [--scenario NAME]] [--realtime] [--stall-at S:D] --out run.csv
+ *                [--quiet]
  *
  * Loads the plugin with dlopen() + dlsym(GUSTCUE_API_SYMBOL) (it is never linked), checks the ABI
  * version, create()s one instance, calls frame() once per host frame and destroy()s it; writes every
  * frame's input and output to a CSV (which the replay term reads back) and prints a summary. With
  * --aircraft the frames come from the host's own block-1 flight equations (host_model.c) instead of
- * the scripted level flight; --realtime paces the frames on CLOCK_MONOTONIC. */
+ * the scripted level flight; --realtime paces the frames on CLOCK_MONOTONIC; --stall-at stops calling
+ * frame() for a while (the plugin stays alive), to test the plugin's host watchdog. */
 #include "host.h"
 
 #include <dlfcn.h>
@@ -24,7 +26,8 @@
 typedef struct host_options {
     const char *plugin, *conf, *input, *out, *aircraft, *scenario;
     double rate_hz, duration_s;
-    bool have_duration, quiet, help, realtime;
+    double stall_at_s, stall_s;        /* --stall-at S:D */
+    bool have_duration, quiet, help, realtime, have_stall;
 } host_options;
 
 typedef struct host_plugin {
@@ -53,8 +56,8 @@ static void usage(FILE *f)
 {
     fprintf(f,
 "usage: " PROG " --plugin LIB.so --conf FILE [--rate HZ] --duration S [--input SPEC]\n"
-"                    [--aircraft FILE.ini [--scenario NAME]] [--realtime] [--out FILE.csv|-]\n"
-"                    [--quiet]\n"
+"                    [--aircraft FILE.ini [--scenario NAME]] [--realtime] [--stall-at S:D]\n"
+"                    [--out FILE.csv|-] [--quiet]\n"
 "       " PROG " --help\n"
 "\n"
 "Loads the gustcue plugin LIB.so with dlopen(), creates it from the INI file FILE and flies it for\n"
@@ -82,6 +85,13 @@ static void usage(FILE *f)
 "                    frame's start; a frame that ends after the next deadline is counted as late in\n"
 "                    the summary and the next one starts at once. Without it the frames run as fast\n"
 "                    as possible. The simulated time and every output are the same either way.\n"
+"  --stall-at S:D    before the first frame at host time >= S s (its t_s; with replay, the time since\n"
+"                    the first row), stop calling frame() for D s of wall-clock time: the plugin\n"
+"                    stays loaded and, with [motion] thread = true, its thread keeps running (a test\n"
+"                    of its host watchdog); then go on with that frame. The simulated time does not\n"
+"                    jump (t_s and dt_s are unchanged); with --realtime the pacing restarts after the\n"
+"                    stall (no burst of late frames). Prints the stall's start and end on\n"
+"                    CLOCK_REALTIME (the clock of candump's timestamps) on stderr, unless --quiet\n"
 "  --out FILE.csv    write one CSV row per frame ('-' is stdout; without --out no CSV is written)\n"
 "  --quiet           no summary on stderr\n"
 "  --help, -h        this text\n"
@@ -202,7 +212,7 @@ static int parse_args(int argc, char **argv, host_options *o)
             continue;
         }
         static const char *const valued[] = { "--plugin", "--conf", "--rate", "--duration", "--input", "--out",
-                                              "--aircraft", "--scenario" };
+                                              "--aircraft", "--scenario", "--stall-at" };
         size_t which = sizeof valued / sizeof valued[0];
         const char *val = NULL;
         for (size_t v = 0; v < sizeof valued / sizeof valued[0]; v++) {
@@ -239,6 +249,20 @@ static int parse_args(int argc, char **argv, host_options *o)
         case 5: o->out = val; break;
         case 6: o->aircraft = val; break;
         case 7: o->scenario = val; break;
+        case 8: {
+            const char *colon = strchr(val, ':');
+            char head[64];
+            size_t hn = colon ? (size_t)(colon - val) : 0;
+            if (colon == NULL || hn == 0 || hn >= sizeof head)
+                return usage_error("--stall-at: '%s' is not S:D (start s, duration s)", val);
+            memcpy(head, val, hn);
+            head[hn] = '\0';
+            if (!host_parse_double(head, &o->stall_at_s) || !(o->stall_at_s >= 0.0) || o->stall_at_s > 1e9 ||
+                !host_parse_double(colon + 1, &o->stall_s) || !(o->stall_s > 0.0) || o->stall_s > 3600.0)
+                return usage_error("--stall-at: '%s' is not S:D (start S >= 0 s, duration 0 < D <= 3600 s)", val);
+            o->have_stall = true;
+            break;
+        }
         default: break;
         }
     }
@@ -452,6 +476,25 @@ static double pace_until(struct timespec start, double elapsed_s)
     return 0.0;
 }
 
+/* --stall-at: frame k (at elapsed host time t_s) is not called for opt->stall_s of wall-clock time; the
+ * --realtime schedule moves on by the time the stall took, so that no late frames follow it. */
+static void stall(const host_options *o, size_t k, double t_s, struct timespec *start)
+{
+    struct timespec r0, r1, m0, m1, until;
+    clock_gettime(CLOCK_REALTIME, &r0);
+    clock_gettime(CLOCK_MONOTONIC, &m0);
+    until = ts_add(m0, o->stall_s);
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &until, NULL) == EINTR)
+        ;
+    clock_gettime(CLOCK_REALTIME, &r1);
+    clock_gettime(CLOCK_MONOTONIC, &m1);
+    *start = ts_add(*start, ts_diff(m1, m0));
+    if (!o->quiet)
+        fprintf(stderr, PROG ": stall: frame %zu (t_s %.6f s) not called for %.6f s, CLOCK_REALTIME %lld.%06ld to "
+                "%lld.%06ld\n", k, t_s, ts_diff(m1, m0), (long long)r0.tv_sec, r0.tv_nsec / 1000L,
+                (long long)r1.tv_sec, r1.tv_nsec / 1000L);
+}
+
 int main(int argc, char **argv)
 {
     host_options opt;
@@ -561,7 +604,12 @@ int main(int argc, char **argv)
     memset(&mrow, 0, sizeof mrow);
     struct timespec start;
     clock_gettime(CLOCK_MONOTONIC, &start);
+    bool stalled = false;
     for (size_t k = 0; k < nframes && status == HOST_EXIT_OK; k++) {
+        if (opt.have_stall && !stalled && host_input_elapsed(&hi, k) >= opt.stall_at_s) {
+            stalled = true;
+            stall(&opt, k, host_input_elapsed(&hi, k), &start);
+        }
         if (mp == NULL) {
             host_input_frame(&hi, k, &in);
         } else {
