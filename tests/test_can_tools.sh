@@ -6,9 +6,9 @@
 # (default build), PYTHON (the python3 that makes the venv, default python3), CAN_PIP_TIMEOUT
 # (seconds for the install, default 300).
 #
-# 1. Makes (once) the venv $BUILD/can-venv and pip-installs python-can 4.6.1 and canopen 2.4.1 from
-#    PyPI (the newest releases if the pins do not install). When the venv or the install is
-#    impossible (no network, no venv module), prints "ok 1 - # SKIP ..." and exits 0.
+# 1. Makes (once) the venv $BUILD/can-venv with python-can 4.6.1 and canopen 2.4.1 from PyPI
+#    (tests/can-venv.sh, shared with tests/test_vcan.sh). When the venv or the install is impossible
+#    (no network, no venv module), prints "ok 1 - # SKIP ..." and exits 0.
 # 2. Runs tools/test_can_tools.py with the venv's python: the six drives and a scripted master at
 #    500 Hz, the recorded trace through `gustcue-canlog verify` (clean and corrupted copies) and
 #    through canopen_check.py, fault injection (about 15-20 s in all). Also passes with Debian 12's
@@ -16,12 +16,7 @@
 # POSIX sh; python only inside the venv.
 set -u
 BUILD=${BUILD:-build}
-PY=${PYTHON:-python3}
-VENV=$BUILD/can-venv
-VPY=$VENV/bin/python
-PIP_TIMEOUT=${CAN_PIP_TIMEOUT:-300}
-PINS="python-can==4.6.1 canopen==2.4.1"
-UNPINNED="python-can canopen"
+VPY=$BUILD/can-venv/bin/python
 
 T=$(mktemp -d "${TMPDIR:-/tmp}/gustcue-can-test.XXXXXX") || exit 1
 trap 'rm -rf "$T"' EXIT
@@ -36,49 +31,17 @@ skip_all() {
     exit 0
 }
 
-# pip_install SPEC...: installs quietly into the venv, within PIP_TIMEOUT s if timeout(1) exists.
-pip_install() {
-    to=""
-    command -v timeout >/dev/null 2>&1 && to="timeout $PIP_TIMEOUT"
-    # shellcheck disable=SC2086
-    $to "$VPY" -m pip install --disable-pip-version-check --no-input -q --timeout 20 --retries 2 "$@" \
-        >"$T/pip.log" 2>&1
-    prc=$?
-    if [ "$prc" -eq 124 ]; then pip_err="pip install $* timed out after $PIP_TIMEOUT s"
-    elif [ "$prc" -ne 0 ]; then
-        pip_err=$(grep -i 'error' "$T/pip.log" | tail -n 1)
-        [ -n "$pip_err" ] || pip_err=$(tail -n 1 "$T/pip.log")
-        pip_err="pip install $* failed (rc $prc): $pip_err"
-    fi
-    return "$prc"
-}
-
-venv_note=""
-if ! "$VPY" -c 'import can, canopen' >/dev/null 2>&1; then
-    command -v "$PY" >/dev/null 2>&1 || skip_all "no $PY on PATH"
-    "$PY" -c 'import sys; sys.exit(sys.version_info < (3, 8))' >/dev/null 2>&1 \
-        || skip_all "$PY is not python >= 3.8"
-    if [ ! -x "$VPY" ]; then
-        "$PY" -m venv "$VENV" >"$T/venv.log" 2>&1 \
-            || skip_all "$PY -m venv $VENV failed: $(tail -n 1 "$T/venv.log")"
-    fi
-    t_start=$(date +%s)
-    # shellcheck disable=SC2086
-    if ! pip_install $PINS; then
-        if [ "$prc" -eq 124 ] || grep -qi 'connection\|timed out\|temporary failure\|name resolution' "$T/pip.log"
-        then
-            skip_all "$pip_err (network)"
-        fi
-        echo "# $pip_err; trying the newest releases"
-        # shellcheck disable=SC2086
-        pip_install $UNPINNED || skip_all "$pip_err"
-    fi
-    "$VPY" -c 'import can, canopen' >"$T/import.log" 2>&1 \
-        || skip_all "installed but not importable: $(tail -n 1 "$T/import.log")"
-    venv_note=" (installed in $(($(date +%s) - t_start)) s)"
+sh tests/can-venv.sh >"$T/venv.out"
+vrc=$?
+grep '^#' "$T/venv.out"
+venv_line=$(grep -v '^#' "$T/venv.out" | tail -n 1)
+[ "$vrc" -eq 77 ] && skip_all "$venv_line"
+if [ "$vrc" -ne 0 ]; then
+    echo "not ok 1 - tests/can-venv.sh exited $vrc: $venv_line"
+    echo "1..1"
+    exit 1
 fi
-VERSIONS=$("$VPY" -c 'import can, canopen; print("python-can %s, canopen %s" % (can.__version__, canopen.__version__))')
-echo "ok 1 - venv $VENV with $VERSIONS$venv_note"
+echo "ok 1 - $venv_line"
 
 to=""
 command -v timeout >/dev/null 2>&1 && to="timeout 600"
