@@ -114,6 +114,7 @@ bench: $(PLUGIN) $(BENCH_BIN)
 	@sed 's/^model = tf/model = full/; s|^aircraft = data/|aircraft = $(CURDIR)/data/|' plugin.conf > $(BUILD)/bench/full.conf
 	@$(BUILD)/bench/bench_frame $(PLUGIN) $(BUILD)/bench/full.conf
 	@$(BUILD)/bench/bench_turb 2
+	@$(BUILD)/bench/bench_can
 	@BUILD=$(BUILD) sh bench/peers.sh
 
 # The demo flight: level flight through host-side turbulence with a pilot pull-up in the middle,
