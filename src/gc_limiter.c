@@ -88,10 +88,25 @@ static unsigned limit_leg(gc_limiter *l, int i, double Ld_m, double *L_out_m)
     return 1u << i;
 }
 
+void gc_limiter_hold(gc_limiter *l, int i, double L_m)
+{
+    if (i < 0 || i >= GC_LEGS || !isfinite(L_m))
+        return;
+    l->L_m[i] = l->Ld_prev_m[i] = gc_clamp(L_m, l->lo_m, l->hi_m);
+    l->v_mps[i] = 0.0;
+    l->held |= 1u << i;
+}
+
 unsigned gc_limiter_step(gc_limiter *l, const double Ld_m[GC_LEGS], double L_m[GC_LEGS])
 {
     unsigned limited = 0u;
+    const unsigned held = l->held;
+    l->held = 0u;
     for (int i = 0; i < GC_LEGS; i++) {
+        if (held >> i & 1u) {
+            L_m[i] = l->L_m[i];
+            continue;
+        }
         const double Ld = isfinite(Ld_m[i]) ? Ld_m[i] : l->Ld_prev_m[i];
         limited |= limit_leg(l, i, Ld, &L_m[i]);
     }

@@ -31,6 +31,7 @@ typedef struct gc_limiter {
     double v_cap_mps;                               /* a further speed cap (slow ramps), <= v_max_mps */
     double L_m[GC_LEGS], v_mps[GC_LEGS];            /* leg state */
     double Ld_prev_m[GC_LEGS];                      /* previous desired length, m */
+    unsigned held;                                  /* legs gc_limiter_hold set for the next step */
 } gc_limiter;
 
 /* Checks the limits (finite, positive, min < max) and starts at rest at L0_m (which must lie within).
@@ -41,6 +42,11 @@ int gc_limiter_init(gc_limiter *l, const gc_limiter_params *p, double dt_s, cons
 /* Caps the leg speed below the limit (engage and park ramps); a leg moving faster slows down at the
  * acceleration limit, never at once. A cap at or above the limit (or not positive) removes it. */
 void gc_limiter_set_speed_cap(gc_limiter *l, double v_cap_mps);
+
+/* Leg i is not commanded this step (its drive is not enabled): the next gc_limiter_step outputs L_m
+ * (clamped into the stroke) for it, at rest, whatever its desired length, and does not count it as
+ * limited; it moves on from there, from rest, in later steps. */
+void gc_limiter_hold(gc_limiter *l, int i, double L_m);
 
 /* One step towards the desired lengths Ld_m. Writes the commanded lengths and returns the bit mask of
  * the legs that were limited (bit i for leg i), 0 when every leg followed exactly (then L_m == Ld_m). */

@@ -225,8 +225,15 @@ static uint32_t can_motion_step(gustcue_plugin *p, const can_ctl *ctl)
     gustcue_frame_out *o = &p->out;
     const uint32_t before = p->sup.state;
     const int watchdog = ctl->since_host_s > p->conf.can.watchdog_s;
+    /* legs whose drive reports and is not in Operation enabled: the bus sends them their position actual,
+     * so that is their command (the limiter holds them there, from rest) */
+    uint32_t idle = 0u;
+    for (int i = 0; i < GC_LEGS; i++)
+        if ((p->cst.have_actual >> i & 1u) && gc_cia402_decode(p->cst.statusword[i]) != GC_402_OPERATION_ENABLED)
+            idle |= 1u << i;
+    idle |= p->cst.fault_following & p->cst.have_actual; /* a drive that does not follow: no command runs away */
     const gc_supervisor_in si = {p->cst.drives_ready, can_fault_legs(p), ctl->since_host_s, ctl->paused, ctl->reset,
-                                 ctl->shutdown, o->leg_m};
+                                 ctl->shutdown, o->leg_m, idle};
     gc_supervisor_step(&p->sup, &si, &p->sout);
     const gc_supervisor_out *so = &p->sout;
     const uint32_t state = so->state;
@@ -252,15 +259,17 @@ static uint32_t can_motion_step(gustcue_plugin *p, const can_ctl *ctl)
     if (so->reset_chain)
         reset_chain(p);
     gc_limiter_set_speed_cap(&p->limiter, so->speed_cap_mps);
+    for (int i = 0; i < GC_LEGS; i++)
+        if (idle >> i & 1u)
+            gc_limiter_hold(&p->limiter, i, p->cst.legs_actual_m[i]);
     if (so->run_chain) {
         if (ctl->advance && !ctl->paused)
             faults |= chain_step(p);
         faults |= limit_step(p);
-    } else if (state == GUSTCUE_STATE_CONNECTING) {
-        /* the legs are where the drives are (held there by the bus until every drive is enabled) */
-        if ((p->cst.have_actual & ALL_LEGS) == ALL_LEGS && init_limiter_at(p, p->cst.legs_actual_m) == 0)
-            faults |= limit_legs(p, p->limiter.L_m, NULL);
-    } else if (so->target_legs_m) {
+    } else if (!so->target_legs_m) {
+        /* CONNECTING: every leg stays where it is (the drives not enabled report their actual) */
+        faults |= limit_legs(p, p->limiter.L_m, NULL);
+    } else {
         faults |= limit_legs(p, so->target_legs_m, NULL) & ~GUSTCUE_FAULT_LIMITED; /* a ramp is limited by design */
     }
     can_cycle(p, so->enable_drives, o->leg_m);
@@ -323,12 +332,17 @@ static int can_create(gustcue_plugin *p, char *err, size_t err_len)
            -1;
 }
 
+/* 1 while any drive that reports is not yet disabled (switch on disabled, not ready, or in fault). */
 static int any_drive_enabled(const gustcue_plugin *p)
 {
-    for (int i = 0; i < GC_CANBUS_NODES; i++)
-        if ((p->cst.have_actual >> i & 1u) &&
-            gc_cia402_decode(p->cst.statusword[i]) == GC_402_OPERATION_ENABLED)
+    if (p->cst.phase != GC_CANBUS_RUNNING)
+        return 0;
+    for (int i = 0; i < GC_CANBUS_NODES; i++) {
+        const gc_cia402_state s = gc_cia402_decode(p->cst.statusword[i]);
+        if ((p->cst.have_actual >> i & 1u) && s != GC_402_SWITCH_ON_DISABLED && s != GC_402_NOT_READY &&
+            s != GC_402_FAULT)
             return 1;
+    }
     return 0;
 }
 
@@ -593,7 +607,7 @@ int gc_plugin_frame(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame
         p->since_input_s = 0.0;
         dt_s = in->dt_s;
         p->last_dt_s = dt_s;
-        p->silence_s = dt_s; /* the gap this frame ends */
+
         run_chain = !(in->flags & GUSTCUE_IN_PAUSED);
         reset = (in->flags & GUSTCUE_IN_RESET) != 0;
         if (reset) {
@@ -612,7 +626,10 @@ int gc_plugin_frame(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame
     const int n = steps_for(p, dt_s, &faults);
     if (!p->with_can)
         p->out.state = (run_chain || rc != GUSTCUE_OK) ? GUSTCUE_STATE_ACTIVE : GUSTCUE_STATE_HOLD;
-    const can_ctl ctl = {p->silence_s, rc == GUSTCUE_OK && !run_chain, run_chain, reset, 0};
+    /* host silence: a valid frame ends a gap of dt_s; invalid frames extend the one since the last valid */
+    const can_ctl ctl = {rc == GUSTCUE_OK ? dt_s : p->silence_s, rc == GUSTCUE_OK && !run_chain, run_chain, reset, 0};
+    if (rc == GUSTCUE_OK)
+        p->silence_s = 0.0;
     for (int k = 0; k < n; k++) {
         uint32_t step_faults;
         if (p->with_can) {

@@ -12,10 +12,11 @@ void gc_supervisor_init(gc_supervisor *s, const gc_supervisor_params *p)
     s->state = p->with_drives ? GUSTCUE_STATE_CONNECTING : GUSTCUE_STATE_ACTIVE;
 }
 
-static int legs_at(const gc_supervisor *s, const double *legs_m, const double *target_m)
+static int legs_at(const gc_supervisor *s, const gc_supervisor_in *in, const double *target_m)
 {
+    const double *legs_m = in->legs_m;
     for (int i = 0; i < GC_LEGS; i++)
-        if (!(fabs(legs_m[i] - target_m[i]) <= s->p.settle_m))
+        if (!(in->idle_legs >> i & 1u) && !(fabs(legs_m[i] - target_m[i]) <= s->p.settle_m))
             return 0;
     return 1;
 }
@@ -35,13 +36,13 @@ static uint32_t next_state(gc_supervisor *s, const gc_supervisor_in *in)
     case GUSTCUE_STATE_CONNECTING:
         return in->drives_ready ? GUSTCUE_STATE_ENGAGING : st;
     case GUSTCUE_STATE_ENGAGING:
-        return legs_at(s, in->legs_m, s->p.neutral_legs_m) ? GUSTCUE_STATE_ACTIVE : st;
+        return legs_at(s, in, s->p.neutral_legs_m) ? GUSTCUE_STATE_ACTIVE : st;
     case GUSTCUE_STATE_ACTIVE:
     case GUSTCUE_STATE_HOLD:
         return in->paused ? GUSTCUE_STATE_HOLD : GUSTCUE_STATE_ACTIVE;
     case GUSTCUE_STATE_PARKING:
         s->latched_faults |= in->drive_faults;
-        if (!legs_at(s, in->legs_m, s->p.park_legs_m))
+        if (!legs_at(s, in, s->p.park_legs_m))
             return st;
         return s->after_fault ? GUSTCUE_STATE_FAULT : GUSTCUE_STATE_PARKED;
     case GUSTCUE_STATE_FAULT:

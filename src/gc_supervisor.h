@@ -39,6 +39,8 @@ typedef struct gc_supervisor_in {
     double since_host_s;              /* time since the last host frame, s */
     int paused, reset, shutdown;      /* host flags / destroy */
     const double *legs_m;             /* the legs commanded last step, m */
+    uint32_t idle_legs;               /* bit i: leg i's drive is not enabled (it stays where it is), so
+                                       * it does not hold up the end of a ramp */
 } gc_supervisor_in;
 
 typedef struct gc_supervisor_out {
