@@ -240,10 +240,39 @@ static void test_rejects_bad_limits(void **state)
     assert_non_null(strstr(err, "leg 4"));
 }
 
+/* gc_limiter_hold: the held leg outputs the given length (clamped into the stroke) at rest, is not
+ * counted as limited, and moves on from rest within the limits; the other legs are untouched. */
+static void test_hold_leg(void **state)
+{
+    (void)state;
+    gc_limiter l;
+    double L0[GC_LEGS], L[GC_LEGS], Ld[GC_LEGS];
+    for (int i = 0; i < GC_LEGS; i++)
+        L0[i] = Ld[i] = MID_M;
+    char err[128];
+    assert_int_equal(gc_limiter_init(&l, &LIM, DT_S, L0, err, sizeof err), 0);
+    gc_limiter_hold(&l, 4, 1.80);
+    assert_int_equal(gc_limiter_step(&l, Ld, L), 0u);
+    assert_true(L[4] == 1.80);
+    for (int i = 0; i < GC_LEGS; i++)
+        if (i != 4)
+            assert_true(L[i] == MID_M);
+    gc_limiter_hold(&l, 1, 0.5); /* outside the stroke: clamped to the tightened bottom */
+    gc_limiter_step(&l, Ld, L);
+    assert_true(L[1] >= LIM.leg_min_m && L[1] < LIM.leg_min_m + 2e-6);
+    /* leg 4 released: from rest at 1.80 towards 1.9305 m, the first step at most a_max dt^2 */
+    assert_true(L[4] > 1.80 && L[4] - 1.80 <= LIM.accel_max_mps2 * DT_S * DT_S * (1 + 1e-9));
+    gc_limiter_hold(&l, 7, 1.8);   /* out of range: ignored */
+    gc_limiter_hold(&l, 0, NAN);   /* not finite: ignored */
+    gc_limiter_step(&l, Ld, L);
+    assert_true(L[0] == MID_M);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_transparent_inside_limits),
+        cmocka_unit_test(test_hold_leg),
         cmocka_unit_test(test_random_targets_respect_limits),
         cmocka_unit_test(test_brakes_ahead_of_stop),
         cmocka_unit_test(test_jump_is_time_optimal_without_overshoot),

@@ -212,6 +212,39 @@ static void test_fault_at_speed_respects_accel(void **state)
     assert_true(r.worst_a > 1.0); /* it did have to brake */
 }
 
+/* A drive that cannot move (not enabled: idle) does not hold up the end of a park: the others arrive
+ * at the park pose in the ramp's time, the idle leg stays where it is, and the park still ends. */
+static void test_idle_leg_does_not_hold_up_the_park(void **state)
+{
+    (void)state;
+    rig r;
+    rig_init(&r, 1);
+    r.in.drives_ready = 1;
+    run_until(&r, GUSTCUE_STATE_ACTIVE, 5.0);
+    /* leg 2's drive faults and stops where it is; the limiter is told so every step (as the plugin does) */
+    const double stopped_m = r.legs[2];
+    r.in.drive_faults = 1u << 2;
+    r.in.idle_legs = 1u << 2;
+    while (r.out.state != GUSTCUE_STATE_FAULT && r.t_s < 30.0) {
+        gc_limiter_hold(&r.lim, 2, stopped_m);
+        rig_step(&r);
+    }
+    assert_int_equal(r.out.state, GUSTCUE_STATE_FAULT);
+    for (int i = 0; i < GC_LEGS; i++)
+        assert_true(fabs(r.legs[i] - (i == 2 ? stopped_m : PARK_M)) <= 1e-6);
+    /* without the idle mask the same park would never end */
+    rig_init(&r, 1);
+    r.in.drives_ready = 1;
+    run_until(&r, GUSTCUE_STATE_ACTIVE, 5.0);
+    r.in.drive_faults = 1u << 2;
+    const double t0 = r.t_s;
+    while (r.t_s - t0 < 5.0) {
+        gc_limiter_hold(&r.lim, 2, stopped_m);
+        rig_step(&r);
+    }
+    assert_int_equal(r.out.state, GUSTCUE_STATE_PARKING);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -220,6 +253,7 @@ int main(void)
         cmocka_unit_test(test_fault_parks_and_latches),
         cmocka_unit_test(test_watchdog_and_shutdown),
         cmocka_unit_test(test_fault_at_speed_respects_accel),
+        cmocka_unit_test(test_idle_leg_does_not_hold_up_the_park),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
