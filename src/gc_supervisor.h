@@ -12,8 +12,10 @@
  *                          legs ramp to the park pose at ramp_speed_mps, the chain is reset
  *   PARKING -> FAULT       parked after a fault (latched; the drives are disabled)
  *   PARKING -> PARKED      parked after a watchdog or shutdown (the drives are disabled)
- *   FAULT or PARKED -> CONNECTING on a host RESET when no fault remains (re-engaging needs the host
- *                          to ask: a base never starts moving again by itself)
+ *   FAULT or PARKED -> CONNECTING on a host RESET when drive_faults is 0 (re-engaging needs the host
+ *                          to ask: a base never starts moving again by itself; the plugin passes 0 there
+ *                          and lets CONNECTING find out whether the fault is gone)
+ * A leg in idle_legs (its drive not enabled) counts as arrived at the end of a ramp.
  * The legs always go through the actuator limiter (speed, acceleration, stroke); the supervisor only
  * chooses its target and speed cap. Allocates nothing; one call per motion step.
  */

@@ -107,8 +107,12 @@ extern "C" {
  * operational (boot-up, SDO configuration; an error there fails create() with the node and object), the
  * frames then go CONNECTING (CiA 402 enable sequence) -> ENGAGING (park pose to neutral at [can]
  * ramp_speed_mps) -> ACTIVE (HOLD while paused); any drive fault or host silence -> PARKING -> FAULT or
- * PARKED, which a host frame with RESET (and no fault left) takes back to CONNECTING. destroy() parks
- * first (at most [can] park_timeout_s), then disables the drives. */
+ * PARKED. A drive that is not enabled (or does not follow) is commanded where it is: its leg_m is its
+ * position actual, and the others park. Recovery only on the host's request: a frame with RESET takes
+ * FAULT or PARKED back to CONNECTING (after a lost node, a bus-off or a failed start-up the drives'
+ * start-up runs again first); a drive's own fault is reset by the enable sequence, and one that is still
+ * there 0.5 s later parks the platform again. Nothing moves again by itself. destroy() parks first (at
+ * most [can] park_timeout_s), then disables the drives and sends NMT pre-operational. */
 enum gustcue_state {
     GUSTCUE_STATE_OFF        = 0, /* not commanding anything */
     GUSTCUE_STATE_CONNECTING = 1, /* bringing the drives up */
