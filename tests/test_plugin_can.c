@@ -549,6 +549,7 @@ static void test_startup_errors_name_node_and_object(void **state)
     assert_null(create(f, err, sizeof err));
     if (!strstr(err, "node 5") || !strstr(err, "0x6060:00") || !strstr(err, "0x06090030") || !strstr(err, "[can]"))
         fail_msg("message: %s", err);
+    print_message("# %s\n", err);
     /* no drive answers at all */
     gc_fakedrives_sdo_abort(&f->fd, 2, 0, 0);
     for (int i = 0; i < 6; i++)
