@@ -538,8 +538,9 @@ static uint32_t limit_legs(gustcue_plugin *p, const double Ld_m[GC_LEGS], const 
     gustcue_frame_out *o = &p->out;
     double L_m[GC_LEGS];
     uint32_t faults = 0u;
+    const unsigned held = p->limiter.held; /* legs not commanded (CAN): not the desired pose's either */
     const unsigned limited = gc_limiter_step(&p->limiter, Ld_m, L_m);
-    if (limited == 0u && desired) {
+    if (limited == 0u && held == 0u && desired) {
         p->commanded = *desired;
         memcpy(o->leg_m, L_m, sizeof L_m);
     } else {
