@@ -349,8 +349,20 @@ static void running(gc_canbus *bus, int enable, const double *legs_m, gc_canbus_
         n->sent_hist[1] = n->sent_hist[0];
         n->sent_hist[0] = t;
     }
+    /* a node gets RPDO1s only once its TPDO1 told where it is: never a target made up before that (a
+     * drive still in Operation enabled across a communication reset would follow it) */
+    uint8_t ids[GC_CANBUS_NODES];
+    uint16_t cw_s[GC_CANBUS_NODES];
+    int32_t tg_s[GC_CANBUS_NODES];
+    int n_send = 0;
+    for (int i = 0; i < GC_CANBUS_NODES; i++)
+        if (bus->n[i].have_tpdo) {
+            ids[n_send] = bus->p.node_ids[i];
+            cw_s[n_send] = cw[i];
+            tg_s[n_send++] = tg[i];
+        }
     const uint64_t before = bus->tp->counters.tx_frames, drop_before = bus->tp->counters.tx_dropped;
-    (void)gc_co_send_cycle(bus->tp, bus->p.node_ids, GC_CANBUS_NODES, cw, tg);
+    (void)gc_co_send_cycle(bus->tp, ids, n_send, cw_s, tg_s);
     bus->tx_this += (unsigned)(bus->tp->counters.tx_frames - before);
     bus->tx_dropped += bus->tp->counters.tx_dropped - drop_before;
     if (st) {

@@ -12,7 +12,8 @@
  *                per node, the client polled at most every sdo_poll_interval_us (<= 6 requests + 6
  *                timeout aborts per poll)
  *        START   send NMT start (0x01) to all nodes                          (1 frame)
- *        RUNNING every cycle SYNC then the six RPDO1s (gc_co_send_cycle)     (7 frames)
+ *        RUNNING every cycle SYNC then the six RPDO1s (gc_co_send_cycle)     (7 frames); a node's
+ *                RPDO1s start once its first TPDO1 (answering the first SYNC) gave its position
  *        ERROR   start-up failed after 1 + startup_retries attempts: nothing is sent; message says why
  *      A failed attempt (boot-up timeout, SDO abort / timeout / mismatch) starts again at RESET while
  *      retries remain; the message keeps the FIRST error. NMT start is never sent after a failed CONFIG.

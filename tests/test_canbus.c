@@ -254,13 +254,16 @@ static void test_targets_equal_actual_before_enable(void **state)
     b.enable = 0;
     for (int k = 0; k < 10; k++) {
         step(&b);
-        assert_int_equal(b.fd.last_n, 7);
         assert_false(b.st.tracking);
         assert_false(b.st.drives_ready);
+        if (k == 0) { /* the first SYNC after NMT start: no RPDO1 before a TPDO1 gave each position */
+            assert_int_equal(b.fd.last_n, 1);
+            assert_int_equal(sent(&b, 0)->id, 0x080);
+            continue;
+        }
+        assert_int_equal(b.fd.last_n, 7);
         for (int i = 0; i < 6; i++) {
-            const int32_t t = rpdo_target(sent(&b, 1 + i));
-            if (k >= 1) /* once the first TPDO1 is in */
-                assert_int_equal(t, gc_fakedrives_pos(&b.fd, i));
+            assert_int_equal(rpdo_target(sent(&b, 1 + i)), gc_fakedrives_pos(&b.fd, i));
             assert_int_equal(sent(&b, 1 + i)->data[0], 0x00);
         }
     }
@@ -562,7 +565,8 @@ static void test_on_cycle_order_and_lag(void **state)
     assert_int_equal(b.st.drive_faults, 0);
     assert_int_equal(b.fd.unexpected, 0);
     assert_true(b.fd.sync_frames > 0);
-    assert_int_equal(gc_fakedrives_rpdo1_frames(&b.fd, 0), b.fd.sync_frames); /* one RPDO1 per SYNC */
+    /* one RPDO1 per SYNC, from the second SYNC on (the first one's TPDO1 gave the position) */
+    assert_int_equal(gc_fakedrives_rpdo1_frames(&b.fd, 0), b.fd.sync_frames - 1);
     gc_fakedrives_react(&b.fd, b.now); /* back to step()'s order: the drives take the last cycle's frames */
     /* a drive that moves at most 20 counts per SYNC falls behind legs moving 50 counts per cycle: the
      * 500-count (5 mm) following error comes after about 500 / 30 cycles, not before */

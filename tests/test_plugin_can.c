@@ -565,6 +565,119 @@ static void test_startup_errors_name_node_and_object(void **state)
         fail_msg("message: %s", err);
 }
 
+/* ---- random faults and hostile frames ---- */
+
+static uint64_t rng_next(uint64_t *s)
+{
+    *s ^= *s << 13;
+    *s ^= *s >> 7;
+    *s ^= *s << 17;
+    return *s;
+}
+static double rng_uniform(uint64_t *s) { return (double)(rng_next(s) >> 11) * 0x1.0p-53; }
+
+/* 200 s of host frames with random drive faults (heartbeat, EMCY, fault bit, bus-off, stuck), their
+ * clearing 0.1 to 2 s later, RESETs, pauses and hostile input (NaN, 1e12, negative or long dt). At every motion step the
+ * commanded legs stay in the stroke and within the speed and acceleration limits (legs of enabled,
+ * following drives), and at every SYNC every drive's real position stays in the stroke and moves by
+ * at most v_max x period: nothing the bus does can take a leg out of its limits. */
+static void test_random_faults_never_leave_the_limits(void **state)
+{
+    fx *f = *state;
+    write_conf(f, NULL);
+    engage(f);
+    uint64_t rng = 0x9E3779B97F4A7C15ull;
+    int32_t prev_pos[6], prev_tgt[6];
+    for (int i = 0; i < 6; i++) {
+        prev_pos[i] = gc_fakedrives_pos(&f->fd, i);
+        prev_tgt[i] = gc_fakedrives_target(&f->fd, i);
+    }
+    const int32_t lo = counts(LMIN_M), hi = counts(LMAX_M);
+    const int32_t max_step = (int32_t)ceil(VMAX_MPS * STEP_S * CPM) + 1; /* counts per SYNC, +1 rounding */
+    /* following_error_max_m (0.02 m) plus the three steps between a target and the actual that answers it */
+    const int32_t max_lead = (int32_t)(0.02 * CPM) + 3 * max_step;
+    int32_t worst_step = 0;
+    unsigned states_seen = 0, events = 0;
+    unsigned steps_in[8] = {0};
+    int clear_at[6] = {-1, -1, -1, -1, -1, -1}, kind_of[6] = {0}; /* each drive's fault episode */
+    for (int k = 0; k < 100000; k++) {
+        uint32_t flags = 0u;
+        double dt = STEP_S, fz = 3.0 * sin(2 * M_PI * 0.3 * k * STEP_S);
+        for (int i = 0; i < 6; i++)
+            if (clear_at[i] == k) { /* the episode ends: the cause goes away */
+                if (kind_of[i] == 0)
+                    gc_fakedrives_resume_heartbeat(&f->fd, i);
+                else if (kind_of[i] == 2)
+                    gc_fakedrives_clear_fault(&f->fd, i);
+                else if (kind_of[i] == 3)
+                    gc_fakedrives_stuck(&f->fd, i, 0);
+                clear_at[i] = -1;
+            }
+        const double u = rng_uniform(&rng);
+        if (u < 0.0005) { /* a fault episode, every 4 s on average, lasting 0.1 .. 2 s */
+            const int i = (int)(rng_next(&rng) % 6);
+            const int kind = (int)(rng_next(&rng) % 5);
+            switch (kind) {
+            case 0: gc_fakedrives_stop_heartbeat(&f->fd, i); break;
+            case 1: gc_fakedrives_emcy(&f->fd, i, 0x2310); break;
+            case 2: gc_fakedrives_fault(&f->fd, i, 0x7121); break;
+            case 3: gc_fakedrives_stuck(&f->fd, i, 1); break;
+            default: gc_fakedrives_busoff(&f->fd); break;
+            }
+            if (clear_at[i] < 0) {
+                kind_of[i] = kind;
+                clear_at[i] = k + 50 + (int)(rng_next(&rng) % 950);
+            }
+            events++;
+        } else if ((f->out.state == GUSTCUE_STATE_FAULT || f->out.state == GUSTCUE_STATE_PARKED) && u < 0.002) {
+            flags = GUSTCUE_IN_RESET; /* the operator re-engages, about 0.7 s after a park */
+        } else if (u < 0.004) {
+            flags = GUSTCUE_IN_PAUSED;
+        } else if (u < 0.006) {
+            fz = (rng_next(&rng) & 1) ? NAN : 1e12;
+        } else if (u < 0.0065) {
+            dt = (rng_next(&rng) & 1) ? -1.0 : 0.08; /* rejected, or 40 motion steps in one frame */
+        }
+        frame(f, dt, fz, flags);
+        states_seen |= 1u << f->out.state;
+        steps_in[f->out.state & 7u]++;
+        for (int i = 0; i < 6; i++) {
+            const int32_t pos = gc_fakedrives_pos(&f->fd, i), tgt = gc_fakedrives_target(&f->fd, i);
+            if (pos < lo || pos > hi || tgt < lo || tgt > hi)
+                fail_msg("frame %d: drive %d at %d counts, target %d, outside [%d, %d]", k, i, pos, tgt, lo, hi);
+            if (abs(tgt - pos) > max_lead)
+                fail_msg("frame %d: drive %d target %d leads its position %d by more than %d", k, i, tgt, pos, max_lead);
+            if (dt == STEP_S) { /* one SYNC this frame */
+                /* the target moves at most v_max x period, or is set to where the drive is (a hold) */
+                const int32_t dtg = abs(tgt - prev_tgt[i]);
+                if (dtg > max_step && tgt != pos && tgt != prev_pos[i])
+                    fail_msg("frame %d: drive %d target stepped %d counts (limit %d)", k, i, dtg, max_step);
+                const int32_t d = abs(pos - prev_pos[i]);
+                worst_step = d > worst_step ? d : worst_step;
+            }
+            prev_pos[i] = pos;
+            prev_tgt[i] = tgt;
+        }
+    }
+    /* a drive follows its target at once here: a stuck one, freed, jumps by the lead it had (at most
+     * following_error_max_m); every other step is within v_max x period */
+    if (worst_step > max_lead)
+        fail_msg("a drive moved %d counts in one SYNC (limit %d)", worst_step, max_lead);
+    assert_legs_in_limits(f);
+    print_message("# frames per state: connecting %u engaging %u active %u hold %u parking %u parked %u fault %u\n",
+                  steps_in[1], steps_in[2], steps_in[3], steps_in[4], steps_in[5], steps_in[6], steps_in[7]);
+    /* the run went through the states that matter, with the faults actually parking the platform */
+    const unsigned want = 1u << GUSTCUE_STATE_ACTIVE | 1u << GUSTCUE_STATE_PARKING | 1u << GUSTCUE_STATE_FAULT |
+                          1u << GUSTCUE_STATE_CONNECTING | 1u << GUSTCUE_STATE_ENGAGING | 1u << GUSTCUE_STATE_HOLD;
+    if ((states_seen & want) != want)
+        fail_msg("states seen 0x%x, want 0x%x", states_seen, want);
+    assert_true(events > 30);
+
+    assert_int_equal(f->fd.unexpected, 0);
+    print_message("# %u fault episodes; largest drive step %d counts in one SYNC (limit %d); legs %.6f .. %.6f m\n",
+                  events, worst_step, max_lead, f->min_leg, f->max_leg);
+}
+
 /* ---- the motion thread ---- */
 
 static void sleep_s(double s)
@@ -621,6 +734,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_pause_holds, setup, teardown),
         cmocka_unit_test_setup_teardown(test_destroy_parks_then_disables, setup, teardown),
         cmocka_unit_test_setup_teardown(test_startup_errors_name_node_and_object, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_random_faults_never_leave_the_limits, setup, teardown),
         cmocka_unit_test_setup_teardown(test_thread_engages_and_parks_on_host_silence, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
