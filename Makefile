@@ -75,12 +75,13 @@ $(BUILD)/tests/%: tests/%.c $(LIB_OBJ) $(wildcard tests/*.h)
 	$(CC) $(GC_CPPFLAGS) $(CMOCKA_CFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) \
 	    -o $@ $< $(LIB_OBJ) $(CMOCKA_LIBS) $(LIB_LIBS) -ldl
 
-# bench_frame loads the plugin through the ABI; the others link the library objects directly.
-$(BUILD)/bench/bench_frame: bench/bench_frame.c include/gustcue/gustcue.h
+# bench_frame loads the plugin through the ABI; the others link the library objects directly. All share
+# bench/bench_util.h; bench_can runs the fake drives of tests/gc_fakedrives.h.
+$(BUILD)/bench/bench_frame: bench/bench_frame.c include/gustcue/gustcue.h $(wildcard bench/*.h)
 	@mkdir -p $(@D)
 	$(CC) $(GC_CPPFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) -o $@ $< -ldl -lm
 
-$(BUILD)/bench/%: bench/%.c $(LIB_OBJ)
+$(BUILD)/bench/%: bench/%.c $(LIB_OBJ) tests/gc_fakedrives.h $(wildcard bench/*.h)
 	@mkdir -p $(@D)
 	$(CC) $(GC_CPPFLAGS) $(FFTW_CFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) -o $@ $< \
 	    $(LIB_OBJ) $(LIB_LIBS) -ldl
@@ -114,7 +115,7 @@ bench: $(PLUGIN) $(BENCH_BIN)
 	@sed 's/^model = tf/model = full/; s|^aircraft = data/|aircraft = $(CURDIR)/data/|' plugin.conf > $(BUILD)/bench/full.conf
 	@$(BUILD)/bench/bench_frame $(PLUGIN) $(BUILD)/bench/full.conf
 	@$(BUILD)/bench/bench_turb 2
-	@$(BUILD)/bench/bench_can
+	@$(BUILD)/bench/bench_can plugin.conf
 	@BUILD=$(BUILD) sh bench/peers.sh
 
 # The demo flight: level flight through host-side turbulence with a pilot pull-up in the middle,

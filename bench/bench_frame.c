@@ -13,27 +13,25 @@
  * order statistics of single calls on an unpinned machine: a report, not a pass/fail test.
  *
  * The one requirement it does check: frame() must not touch the heap. malloc, calloc, realloc, free and
- * the aligned variants are defined here, in the executable, forwarding to glibc's __libc_* entry points
- * and counting calls while counting is switched on (around create(), to prove the interposition reaches
- * the plugin, and around the frames of each scenario). Because the executable comes first in the global
- * lookup scope, the dlopen()ed plugin's calls resolve to these definitions. Only symbols that the
- * executable exports dynamically are reached; without -rdynamic, GNU ld exports a definition when a linked
- * shared library (here libc) references or defines the same name, which covers all of these, but the
- * check below looks each one up at run time and reports which are live. Two back-stops for a call that
- * escaped the counter: any free() of a non-NULL pointer fails the run, and so does growth of glibc's
- * in-use heap (mallinfo2) over a scenario (this catches aligned allocations; a small malloc served from
- * the thread cache does not change the figure, so it is a back-stop only).
- * Under AddressSanitizer the sanitizer owns malloc, so nothing is defined here; the sanitizer's
+ * the aligned variants are defined in the executable (bench_util.h, BENCH_UTIL_HEAP), forwarding to
+ * glibc's __libc_* entry points and counting calls while counting is switched on (around create(), to
+ * prove the interposition reaches the plugin, and around the frames of each scenario). Because the
+ * executable comes first in the global lookup scope, the dlopen()ed plugin's calls resolve to these
+ * definitions. Only symbols that the executable exports dynamically are reached; without -rdynamic,
+ * GNU ld exports a definition when a linked shared library (here libc) references or defines the same
+ * name, which covers all of these, but the check below looks each one up at run time and reports which
+ * are live. Two back-stops for a call that escaped the counter: any free() of a non-NULL pointer fails
+ * the run, and so does growth of glibc's in-use heap (mallinfo2) over a scenario (this catches aligned
+ * allocations; a small malloc served from the thread cache does not change the figure, so it is a
+ * back-stop only).
+ * Under AddressSanitizer the sanitizer owns malloc, so nothing is defined; the sanitizer's
  * allocation hooks count instead.
  *
  * Exit status: 0 on success; 1 if the plugin cannot be loaded, create() fails, a frame() returns an
  * error, the counting cannot be shown to work, or any heap call happens in frame(); 2 on bad usage.
  */
 #include <dlfcn.h>
-#include <errno.h>
-#include <malloc.h>
 #include <math.h>
-#include <stdatomic.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -43,6 +41,9 @@
 
 #include "gustcue/gustcue.h"
 
+#define BENCH_UTIL_HEAP
+#include "bench_util.h"
+
 #define WARMUP_FRAMES 5000u
 #define TIMED_FRAMES 200000u
 #define CLOCK_PAIRS 200000u
@@ -50,297 +51,7 @@
 #define TWO_PI 6.283185307179586
 
 /* ------------------------------------------------------------------------------------------------- */
-/* Heap-call counting                                                                                 */
-
-#if defined(__SANITIZE_ADDRESS__)
-#define BENCH_ASAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define BENCH_ASAN 1
-#endif
-#endif
-#ifndef BENCH_ASAN
-#define BENCH_ASAN 0
-#endif
-
-/* The interposed allocator's counters. These are the program's only mutable globals, and they have to
- * be: malloc() and friends are called by libc, libdl and the plugin with no context argument, so the
- * only place they can record anything is file-scope state. Atomic (relaxed) so that a plugin thread,
- * should a later version start one, could not tear them. */
-static atomic_int g_counting;
-static atomic_ulong g_allocs;
-static atomic_ulong g_frees;
-
-static void count_alloc(void)
-{
-    if (atomic_load_explicit(&g_counting, memory_order_relaxed))
-        atomic_fetch_add_explicit(&g_allocs, 1ul, memory_order_relaxed);
-}
-
-static void count_free(const volatile void *ptr)
-{
-    if (ptr && atomic_load_explicit(&g_counting, memory_order_relaxed))
-        atomic_fetch_add_explicit(&g_frees, 1ul, memory_order_relaxed);
-}
-
-typedef struct heap_calls {
-    unsigned long allocs, frees;
-} heap_calls;
-
-static void counting_start(void)
-{
-    atomic_store(&g_allocs, 0ul);
-    atomic_store(&g_frees, 0ul);
-    atomic_store(&g_counting, 1);
-}
-
-static heap_calls counting_stop(void)
-{
-    atomic_store(&g_counting, 0);
-    heap_calls h = {atomic_load(&g_allocs), atomic_load(&g_frees)};
-    return h;
-}
-
-#if BENCH_ASAN
-/* Exported by the ASan runtime (compiler-rt sanitizer/allocator_interface.h, which GCC 12 does not
- * ship). Returns non-zero when the hooks were installed. */
-int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void *, size_t),
-                                              void (*free_hook)(const volatile void *));
-
-static void asan_malloc_hook(const volatile void *ptr, size_t size)
-{
-    (void)ptr;
-    (void)size;
-    count_alloc();
-}
-
-static int counting_install(void)
-{
-    return __sanitizer_install_malloc_and_free_hooks(asan_malloc_hook, count_free) != 0;
-}
-
-static size_t heap_in_use(void)
-{
-    return 0; /* the sanitizer's heap is not glibc's; its hooks see every call anyway */
-}
-#else
-/* glibc's own allocator entry points (exported by libc.so.6 for exactly this purpose). */
-extern void *__libc_malloc(size_t size);
-extern void *__libc_calloc(size_t nmemb, size_t size);
-extern void *__libc_realloc(void *ptr, size_t size);
-extern void __libc_free(void *ptr);
-extern void *__libc_memalign(size_t alignment, size_t size);
-extern void *__libc_valloc(size_t size);
-extern void *__libc_pvalloc(size_t size);
-
-/* The Makefile builds with -fvisibility=hidden; these must be visible to be interposed at all. */
-#define BENCH_EXPORT __attribute__((visibility("default")))
-
-BENCH_EXPORT void *malloc(size_t size)
-{
-    count_alloc();
-    return __libc_malloc(size);
-}
-
-BENCH_EXPORT void *calloc(size_t nmemb, size_t size)
-{
-    count_alloc();
-    return __libc_calloc(nmemb, size);
-}
-
-BENCH_EXPORT void *realloc(void *ptr, size_t size)
-{
-    count_alloc(); /* even a shrink or realloc(p, 0) is a call into the allocator */
-    return __libc_realloc(ptr, size);
-}
-
-BENCH_EXPORT void *reallocarray(void *ptr, size_t nmemb, size_t size)
-{
-    count_alloc();
-    if (size != 0 && nmemb > SIZE_MAX / size) {
-        errno = ENOMEM;
-        return NULL;
-    }
-    return __libc_realloc(ptr, nmemb * size);
-}
-
-BENCH_EXPORT void free(void *ptr)
-{
-    count_free(ptr);
-    __libc_free(ptr);
-}
-
-static int power_of_two(size_t a)
-{
-    return a != 0 && (a & (a - 1)) == 0;
-}
-
-BENCH_EXPORT int posix_memalign(void **memptr, size_t alignment, size_t size)
-{
-    count_alloc();
-    if (!power_of_two(alignment) || alignment % sizeof(void *) != 0)
-        return EINVAL;
-    void *p = __libc_memalign(alignment, size);
-    if (!p)
-        return ENOMEM;
-    *memptr = p;
-    return 0;
-}
-
-BENCH_EXPORT void *aligned_alloc(size_t alignment, size_t size)
-{
-    count_alloc();
-    if (!power_of_two(alignment)) {
-        errno = EINVAL;
-        return NULL;
-    }
-    return __libc_memalign(alignment, size);
-}
-
-BENCH_EXPORT void *memalign(size_t alignment, size_t size)
-{
-    count_alloc();
-    return __libc_memalign(alignment, size);
-}
-
-BENCH_EXPORT void *valloc(size_t size)
-{
-    count_alloc();
-    return __libc_valloc(size);
-}
-
-BENCH_EXPORT void *pvalloc(size_t size)
-{
-    count_alloc();
-    return __libc_pvalloc(size);
-}
-
-static int counting_install(void)
-{
-    return 1;
-}
-
-/* Bytes of glibc heap in use (arena chunks plus mmap()ed blocks). */
-static size_t heap_in_use(void)
-{
-    struct mallinfo2 mi = mallinfo2();
-    return mi.uordblks + mi.hblkhd;
-}
-
-/* Reports which allocator symbols the global scope resolves to this executable (that is, which ones a
- * dlopen()ed plugin reaches). Returns 0 unless malloc, calloc, realloc and free all are. */
-static int report_interposition(void)
-{
-    static const char *const names[] = {"malloc", "calloc", "realloc", "free", "posix_memalign",
-                                        "aligned_alloc", "memalign", "valloc", "pvalloc", "reallocarray"};
-    void (*const ours[])(void) = {
-        (void (*)(void))malloc,         (void (*)(void))calloc,        (void (*)(void))realloc,
-        (void (*)(void))free,           (void (*)(void))posix_memalign, (void (*)(void))aligned_alloc,
-        (void (*)(void))memalign,       (void (*)(void))valloc,        (void (*)(void))pvalloc,
-        (void (*)(void))reallocarray,
-    };
-    _Static_assert(sizeof names / sizeof names[0] == sizeof ours / sizeof ours[0], "one per name");
-    void *self = dlopen(NULL, RTLD_NOW); /* the main program: dlsym searches the global scope */
-    if (!self) {
-        printf("interposition: dlopen(NULL) failed: %s\n", dlerror());
-        return 0;
-    }
-    char live[256] = "", dead[256] = "";
-    int essential_ok = 1;
-    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
-        void *found = dlsym(self, names[i]);
-        void *mine;
-        memcpy(&mine, &ours[i], sizeof mine);
-        const int ok = found == mine;
-        char *list = ok ? live : dead;
-        size_t len = strlen(list);
-        snprintf(list + len, sizeof live - len, "%s%s", len ? " " : "", names[i]);
-        if (!ok && i < 4)
-            essential_ok = 0;
-    }
-    dlclose(self);
-    printf("interposed in the global scope: %s\n", live[0] ? live : "(none)");
-    if (dead[0])
-        printf("  NOT interposed (not exported by this executable), not counted if the plugin calls\n"
-               "  them: %s (an aligned allocation still shows as heap growth and fails the run)\n",
-               dead);
-    return essential_ok;
-}
-#endif
-
-/* ------------------------------------------------------------------------------------------------- */
 /* Small helpers                                                                                      */
-
-static double now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
-}
-
-static int64_t ts_diff_ns(const struct timespec *a, const struct timespec *b)
-{
-    return (int64_t)(b->tv_sec - a->tv_sec) * 1000000000 + (int64_t)(b->tv_nsec - a->tv_nsec);
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    const double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-typedef struct stats {
-    double median, p99, p999, max, mean;
-} stats;
-
-/* Nearest-rank percentile of a sorted array. */
-static double percentile(const double *sorted, size_t n, double q)
-{
-    size_t rank = (size_t)ceil(q * (double)n);
-    if (rank < 1)
-        rank = 1;
-    if (rank > n)
-        rank = n;
-    return sorted[rank - 1];
-}
-
-/* Sorts v in place. */
-static stats summarize(double *v, size_t n)
-{
-    stats s;
-    double sum = 0.0;
-    for (size_t i = 0; i < n; i++)
-        sum += v[i];
-    qsort(v, n, sizeof v[0], cmp_double);
-    s.median = percentile(v, n, 0.5);
-    s.p99 = percentile(v, n, 0.99);
-    s.p999 = percentile(v, n, 0.999);
-    s.max = v[n - 1];
-    s.mean = sum / (double)n;
-    return s;
-}
-
-static void cpu_model(char *buf, size_t len)
-{
-    snprintf(buf, len, "unknown");
-    FILE *f = fopen("/proc/cpuinfo", "r");
-    if (!f)
-        return;
-    char line[512];
-    while (fgets(line, sizeof line, f)) {
-        if (strncmp(line, "model name", 10) != 0)
-            continue;
-        const char *colon = strchr(line, ':');
-        if (!colon)
-            continue;
-        colon++;
-        while (*colon == ' ' || *colon == '\t')
-            colon++;
-        snprintf(buf, len, "%.*s", (int)strcspn(colon, "\r\n"), colon);
-        break;
-    }
-    fclose(f);
-}
 
 static char *trim(char *s)
 {
@@ -604,13 +315,7 @@ int main(int argc, char **argv)
     memset(frame_ns, 0, TIMED_FRAMES * sizeof *frame_ns);
     memset(step_ns, 0, TIMED_FRAMES * sizeof *step_ns);
 
-    for (unsigned i = 0; i < CLOCK_PAIRS; i++) {
-        struct timespec a, b;
-        clock_gettime(CLOCK_MONOTONIC, &a);
-        clock_gettime(CLOCK_MONOTONIC, &b);
-        clock_ns[i] = (double)ts_diff_ns(&a, &b);
-    }
-    const stats clk = summarize(clock_ns, CLOCK_PAIRS);
+    const stats clk = clock_pair_stats(clock_ns, CLOCK_PAIRS);
     struct timespec res;
     clock_getres(CLOCK_MONOTONIC, &res);
     printf("clock: CLOCK_MONOTONIC, resolution %ld ns; back-to-back clock_gettime pair: median %.0f ns,\n"
