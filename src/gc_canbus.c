@@ -72,6 +72,21 @@ int gc_canbus_init(gc_canbus *bus, gc_can_transport *t, const gc_canbus_params *
     if (rc)
         return rc;
     bus->p = *p;
+    if (p->write_limits) {
+        int32_t a, b;
+        const double window = fabs(p->following_error_max_m * p->counts_per_m);
+        if (gc_cia402_leg_to_counts(&bus->scale, p->leg_min_m, &a) != 0 ||
+            gc_cia402_leg_to_counts(&bus->scale, p->leg_max_m, &b) != 0 || !(p->leg_max_m > p->leg_min_m) ||
+            !(window >= 1.0 && window < 4294967295.0))
+            return gc_errf(err, err_len,
+                           "canbus: the stroke [%g, %g] m or the following window %g counts does not fit the drives' "
+                           "0x607D / 0x6065",
+                           p->leg_min_m, p->leg_max_m, window),
+                   -EINVAL;
+        bus->limit_min = a < b ? a : b; /* counts_per_m may be negative */
+        bus->limit_max = a < b ? b : a;
+        bus->window = (uint32_t)lround(window);
+    }
     if (bus->p.boot_timeout_ms == 0)
         bus->p.boot_timeout_ms = 1000;
     if (bus->p.tpdo_miss_max == 0)
@@ -221,7 +236,8 @@ static void phase_step(gc_canbus *bus, uint64_t now_us)
             if (!bus->n[i].booted)
                 missing = i;
         if (missing < 0) {
-            gc_co_csp_params cp = {bus->p.sync_period_us, bus->p.heartbeat_producer_ms, bus->p.write_sync_period};
+            gc_co_csp_params cp = {bus->p.sync_period_us, bus->p.heartbeat_producer_ms, bus->p.write_sync_period,
+                                   bus->p.write_limits, bus->limit_min, bus->limit_max, bus->window};
             for (int i = 0; i < GC_CANBUS_NODES; i++) {
                 gc_sdo_clear(&bus->sdo, bus->p.node_ids[i]);
                 if (gc_co_csp_startup(&bus->sdo, bus->p.node_ids[i], &cp, why, sizeof why) != 0) {

@@ -76,6 +76,9 @@ typedef struct gc_canbus_params {
     uint32_t boot_timeout_ms;          /* wait for boot-up after NMT reset communication (0 = 1000) */
     uint32_t sdo_poll_interval_us;     /* at most one SDO poll per this interval (0 = every cycle) */
     int write_sync_period;             /* also write 0x1006 = sync_period_us */
+    int write_limits;                  /* also write 0x607D (the stroke below, in counts) and 0x6065
+                                        * (following_error_max_m in counts): the drives' own protections */
+    double leg_min_m, leg_max_m;       /* the stroke for 0x607D, m (write_limits) */
     double counts_per_m;               /* position counts per metre of leg (non-zero, may be negative) */
     double position_offset_m;          /* leg length at 0 counts, m */
     double following_error_max_m;      /* > 0 */
@@ -138,6 +141,8 @@ typedef struct gc_canbus {
     uint64_t tx_dropped, rx_backlog_cycles, rx_ignored;
     unsigned tx_this;
     char msg[256];            /* first start-up error */
+    int32_t limit_min, limit_max; /* 0x607D, counts (write_limits) */
+    uint32_t window;          /* 0x6065, counts (write_limits) */
 } gc_canbus;
 
 /* Checks params and sets up the bus (phase RESET; the first cycle sends NMT reset communication). t

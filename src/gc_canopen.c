@@ -653,7 +653,14 @@ int gc_co_csp_startup(gc_sdo_client *c, uint8_t node, const gc_co_csp_params *p,
     if (!s)
         return gc_errf(err, err_len, "CSP start-up: node %u is not one of the SDO client's nodes", (unsigned)node),
                -EINVAL;
-    const int need = GC_CO_CSP_STARTUP_REQUESTS + (p->write_sync_period ? 1 : 0);
+    if (p->write_limits && (!(p->position_min_counts < p->position_max_counts) || p->following_window_counts == 0))
+        return gc_errf(err, err_len,
+                       "CSP start-up of node %u: position limits [%ld, %ld] counts and following window %lu counts "
+                       "must be min < max and > 0",
+                       (unsigned)node, (long)p->position_min_counts, (long)p->position_max_counts,
+                       (unsigned long)p->following_window_counts),
+               -EINVAL;
+    const int need = GC_CO_CSP_STARTUP_REQUESTS + (p->write_sync_period ? 1 : 0) + (p->write_limits ? 3 : 0);
     if (!s->error && (int)s->count + need > GC_SDO_QUEUE)
         return gc_errf(err, err_len, "CSP start-up of node %u: %d requests do not fit the SDO queue (%u queued)",
                        (unsigned)node, need, s->count),
@@ -666,6 +673,9 @@ int gc_co_csp_startup(gc_sdo_client *c, uint8_t node, const gc_co_csp_params *p,
         {GC_SDO_WRITE, 1, 0x60C2, 0x02, expo_u, 0, NULL, "interpolation period index (10^x s)"},
         {GC_SDO_WRITE, 4, 0x1006, 0x00, p->sync_period_us, 0, NULL, "communication cycle period, us"},
         {GC_SDO_WRITE, 2, 0x1017, 0x00, p->heartbeat_ms, 0, NULL, "producer heartbeat time, ms"},
+        {GC_SDO_WRITE, 4, 0x607D, 0x01, (uint32_t)p->position_min_counts, 0, NULL, "software position limit min, counts"},
+        {GC_SDO_WRITE, 4, 0x607D, 0x02, (uint32_t)p->position_max_counts, 0, NULL, "software position limit max, counts"},
+        {GC_SDO_WRITE, 4, 0x6065, 0x00, p->following_window_counts, 0, NULL, "following error window, counts"},
         {GC_SDO_VERIFY, 0, 0x1600, 0x00, 2, 0xFFu, NULL, "RPDO1 mapping: number of entries"},
         {GC_SDO_VERIFY, 0, 0x1600, 0x01, 0x60400010u, all, NULL, "RPDO1 mapping 1: controlword 0x6040, 16 bit"},
         {GC_SDO_VERIFY, 0, 0x1600, 0x02, 0x607A0020u, all, NULL, "RPDO1 mapping 2: target position 0x607A, 32 bit"},
@@ -679,6 +689,8 @@ int gc_co_csp_startup(gc_sdo_client *c, uint8_t node, const gc_co_csp_params *p,
     };
     for (size_t i = 0; i < sizeof seq / sizeof seq[0]; i++) {
         if (seq[i].index == 0x1006 && !p->write_sync_period)
+            continue;
+        if ((seq[i].index == 0x607D || seq[i].index == 0x6065) && !p->write_limits)
             continue;
         const int rc = gc_sdo_queue(c, node, &seq[i], err, err_len);
         if (rc)

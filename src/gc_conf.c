@@ -37,7 +37,7 @@ enum {
     K_BASE, K_TOP, K_NEUTRAL, K_LMIN, K_LMAX, K_LSPEED, K_LACC, K_PILOT,
     K_CAN_EN, K_CAN_IF, K_CAN_NODES, K_CAN_BITRATE, K_CAN_CPM, K_CAN_OFFSET, K_CAN_SYNC, K_CAN_HBP, K_CAN_HBT,
     K_CAN_SDOT, K_CAN_BOOTT, K_CAN_RETRIES, K_CAN_FOLLOW, K_CAN_TPDO_MISS, K_CAN_PARK, K_CAN_RAMP, K_CAN_WD,
-    K_CAN_PARKT,
+    K_CAN_PARKT, K_CAN_DLIM,
     K_COUNT
 };
 
@@ -110,6 +110,7 @@ static const key_def KEYS[K_COUNT] = {
     [K_CAN_RAMP] = {"can", "ramp_speed_mps", K_NUM, 1, 0, 10, 1, "m/s", 0, {0.1}},
     [K_CAN_WD] = {"can", "watchdog_ms", K_INT, 1, 1, 10000, 0, "ms", 0, {250}},
     [K_CAN_PARKT] = {"can", "park_timeout_s", K_NUM, 1, 0, 600, 1, "s", 0, {10}},
+    [K_CAN_DLIM] = {"can", "drive_limits", K_BOOL, 1, 0, 1, 0, "true|false", 0, {1}},
 };
 
 /* Parse state: raw values per key, with the line each key was given on. */
@@ -467,6 +468,9 @@ static void fill_conf(const parse_state *s, gc_conf *c)
     cc->bus.following_error_max_m = s->v[K_CAN_FOLLOW][0];
     cc->bus.startup_retries = (unsigned)s->v[K_CAN_RETRIES][0];
     cc->bus.tpdo_miss_max = (unsigned)s->v[K_CAN_TPDO_MISS][0];
+    cc->bus.write_limits = s->v[K_CAN_DLIM][0] != 0;
+    cc->bus.leg_min_m = c->legs.leg_min_m;
+    cc->bus.leg_max_m = c->legs.leg_max_m;
     cc->park_leg_m = s->key_line[K_CAN_PARK] ? s->v[K_CAN_PARK][0]
                                              : c->legs.leg_min_m + 0.05 * (c->legs.leg_max_m - c->legs.leg_min_m);
     cc->ramp_speed_mps = s->v[K_CAN_RAMP][0];

@@ -12,9 +12,10 @@
  *              and 0x6064 position actual (read-only, live); unknown objects abort 0x06020000, a wrong
  *              size 0x06070010, a read-only object 0x06010002 (pre-operational and operational only)
  *   SYNC       each operational drive applies the RPDO1 received before it (the CiA 402 device state
- *              machine on the controlword; in Operation enabled position actual := target, exactly, or
- *              at most lag counts per SYNC, or not at all when stuck), then sends TPDO1 [statusword,
- *              position actual]
+ *              machine on the controlword; in Operation enabled position actual := target clamped into
+ *              the 0x607D software position limits, exactly, or at most lag counts per SYNC, or not at
+ *              all when stuck; a following error beyond a non-zero 0x6065 window faults it with EMCY
+ *              0x8611), then sends TPDO1 [statusword, position actual]
  *   heartbeat  every 0x1017 ms (when non-zero) from the drive's react time, with its NMT state
  * Frames go to the master's receive ring in that order, frame by frame of what the master sent, with
  * the heartbeats due last.
@@ -142,6 +143,9 @@ static inline void gc_fd_od_defaults(gc_fakedrive *d, uint16_t hb_default_ms)
     gc_fd_od_add(d, 0x1A00, 2, 4, 0x60640020u); /* position actual, 32 bit */
     gc_fd_od_add(d, 0x1800, 1, 4, 0x40000180u + d->id); /* bit 30: no RTR */
     gc_fd_od_add(d, 0x1800, 2, 1, 1);      /* every SYNC */
+    gc_fd_od_add(d, 0x607D, 1, 4, 0x80000000u); /* software position limit min, counts (INT32_MIN: none) */
+    gc_fd_od_add(d, 0x607D, 2, 4, 0x7FFFFFFFu); /* software position limit max, counts */
+    gc_fd_od_add(d, 0x6065, 0, 4, 0);      /* following error window, counts (0: off) */
 }
 
 static inline uint16_t gc_fd_statusword(const gc_fakedrive *d)
@@ -272,14 +276,30 @@ static inline void gc_fd_sync(gc_fakedrives *b, gc_fakedrive *d)
 {
     if (d->have_rpdo) {
         gc_fd_apply_cw(b, d, d->cw);
+        /* 0x607D: the drive clamps its position demand into its software position limits */
+        const gc_fakedrive_od *lmin = gc_fd_od_find(d, 0x607D, 1), *lmax = gc_fd_od_find(d, 0x607D, 2);
+        const gc_fakedrive_od *win = gc_fd_od_find(d, 0x6065, 0);
+        int32_t demand = d->target_counts;
+        if (lmin && lmax && (int32_t)lmin->value < (int32_t)lmax->value) {
+            if (demand < (int32_t)lmin->value)
+                demand = (int32_t)lmin->value;
+            if (demand > (int32_t)lmax->value)
+                demand = (int32_t)lmax->value;
+        }
         if (d->s == GC_402_OPERATION_ENABLED && !d->stuck) {
-            const int64_t want = (int64_t)d->target_counts - d->pos_counts; /* counts */
+            const int64_t want = (int64_t)demand - d->pos_counts; /* counts */
             int64_t move = want;
             if (d->lag_counts > 0 && move > d->lag_counts)
                 move = d->lag_counts;
             if (d->lag_counts > 0 && move < -(int64_t)d->lag_counts)
                 move = -(int64_t)d->lag_counts;
             d->pos_counts = (int32_t)(d->pos_counts + move);
+        }
+        /* 0x6065: a following error beyond the window faults the drive (EMCY 0x8611) */
+        const int64_t lag = (int64_t)demand - d->pos_counts;
+        if (d->s == GC_402_OPERATION_ENABLED && win && win->value && (lag > win->value || -lag > win->value)) {
+            d->s = GC_402_FAULT;
+            gc_fd_emcy(b, d, 0x8611);
         }
         d->have_rpdo = 0;
     }

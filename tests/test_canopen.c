@@ -291,6 +291,9 @@ static void sim_init(sim_drive *d, uint8_t id)
     sim_add(d, 0x60C2, 2, 1, 0xFD);
     sim_add(d, 0x1006, 0, 4, 0);
     sim_add(d, 0x1017, 0, 2, 0);
+    sim_add(d, 0x607D, 1, 4, 0x80000000u);
+    sim_add(d, 0x607D, 2, 4, 0x7FFFFFFFu);
+    sim_add(d, 0x6065, 0, 4, 0);
     sim_add(d, 0x1600, 0, 1, 2);
     sim_add(d, 0x1600, 1, 4, 0x60400010u);
     sim_add(d, 0x1600, 2, 4, 0x607A0020u);
@@ -740,6 +743,46 @@ static void test_csp_startup_six_nodes(void **state)
     assert_bytes(&b.other[0], 0x000, 2, (const uint8_t[]){0x01, 0x00});
 }
 
+/* write_limits: the drive's own stroke (0x607D, signed 32 bit, here negative counts too) and following
+ * window (0x6065) go right after the heartbeat, as 4-byte expedited downloads (0x23). */
+static void test_csp_startup_writes_drive_limits(void **state)
+{
+    (void)state;
+    bench b;
+    bench_init(&b, 6, 64, 100);
+    char err[256] = "";
+    const gc_co_csp_params p = {2000, 100, 0, 1, -227000, 634000, 20000};
+    for (uint8_t id = 1; id <= 6; id++)
+        assert_int_equal(gc_co_csp_startup(&b.c, id, &p, err, sizeof err), 0);
+    assert_int_equal(b.c.node[0].count, GC_CO_CSP_STARTUP_REQUESTS + 3);
+    assert_true(bench_run(&b, 100) > 0);
+    assert_int_equal(gc_sdo_result(&b.c, err, sizeof err), 0);
+    for (int i = 0; i < 6; i++) {
+        sim_drive *d = &b.drive[i];
+        assert_int_equal((int32_t)sim_find(d, 0x607D, 1)->value, -227000);
+        assert_int_equal(sim_find(d, 0x607D, 2)->value, 634000);
+        assert_int_equal(sim_find(d, 0x6065, 0)->value, 20000);
+        assert_int_equal(d->log[3].cmd, 0x2B); /* 0x1017 */
+        assert_int_equal(d->log[4].cmd, 0x23);
+        assert_int_equal(d->log[4].index, 0x607D);
+        assert_int_equal(d->log[4].sub, 1);
+        assert_int_equal(d->log[4].data, (uint32_t)-227000);
+        assert_int_equal(d->log[5].index, 0x607D);
+        assert_int_equal(d->log[5].sub, 2);
+        assert_int_equal(d->log[6].index, 0x6065);
+        assert_int_equal(d->log[6].data, 20000);
+        assert_int_equal(d->log[7].index, 0x1600); /* then the mapping checks as without limits */
+    }
+    /* inconsistent limits are refused before anything is queued */
+    const gc_co_csp_params bad = {2000, 100, 0, 1, 634000, 634000, 20000};
+    gc_sdo_clear(&b.c, 1);
+    assert_int_equal(gc_co_csp_startup(&b.c, 1, &bad, err, sizeof err), -EINVAL);
+    assert_non_null(strstr(err, "position limits"));
+    const gc_co_csp_params no_window = {2000, 100, 0, 1, 0, 634000, 0};
+    assert_int_equal(gc_co_csp_startup(&b.c, 1, &no_window, err, sizeof err), -EINVAL);
+    assert_int_equal(b.c.node[0].count, 0);
+}
+
 static void test_csp_startup_with_sync_period_and_bad_mapping(void **state)
 {
     (void)state;
@@ -898,6 +941,7 @@ int main(void)
         cmocka_unit_test(test_sdo_dropped_request_is_resent),
         cmocka_unit_test(test_interp_period),
         cmocka_unit_test(test_csp_startup_six_nodes),
+        cmocka_unit_test(test_csp_startup_writes_drive_limits),
         cmocka_unit_test(test_csp_startup_with_sync_period_and_bad_mapping),
         cmocka_unit_test(test_send_cycle_sync_first),
         cmocka_unit_test(test_frame_bits),

@@ -229,6 +229,13 @@ static void test_startup_configures_every_drive(void **state)
         assert_int_equal((int8_t)v, -3);
         assert_int_equal(gc_fakedrives_od_get(&f->fd, i, 0x1017, 0, &v), 0);
         assert_int_equal(v, 100);
+        /* the drives' own protections: the stroke and the following window, in counts */
+        assert_int_equal(gc_fakedrives_od_get(&f->fd, i, 0x607D, 1, &v), 0);
+        assert_int_equal((int32_t)v, counts(LMIN_M));
+        assert_int_equal(gc_fakedrives_od_get(&f->fd, i, 0x607D, 2, &v), 0);
+        assert_int_equal((int32_t)v, counts(LMAX_M));
+        assert_int_equal(gc_fakedrives_od_get(&f->fd, i, 0x6065, 0, &v), 0);
+        assert_int_equal(v, 20000);
         /* no drive was enabled by create(): that is the frames' job */
         assert_int_not_equal(gc_fakedrives_state(&f->fd, i), GC_402_OPERATION_ENABLED);
     }

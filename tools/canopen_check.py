@@ -131,6 +131,9 @@ def make_od(node_id):
     single(0x6065, "Following error window", U32, "rw", 0)
     single(0x606C, "Velocity actual value", I32, "ro", 0, True)
     single(0x607A, "Target position", I32, "rw", 0, True)
+    record(0x607D, "Software position limit", [(0, "Highest sub-index supported", U8, "ro", 2),
+                                               (1, "Min position limit", I32, "rw", -(1 << 31)),
+                                               (2, "Max position limit", I32, "rw", (1 << 31) - 1)])
     record(0x60C2, "Interpolation time period", [(0, "Highest sub-index supported", U8, "ro", 2),
                                                  (1, "Interpolation time period value", U8, "rw", 1),
                                                  (2, "Interpolation time index", I8, "rw", -3)])
@@ -310,7 +313,12 @@ def replay(args):
                     off += nb
             mode = struct.unpack("<b", node.get_data(0x6061, 0))[0]
             if d.state == OE and mode == 8:
-                node.data_store.setdefault(0x6064, {})[0] = node.get_data(0x607A, 0)
+                tgt = struct.unpack("<i", node.get_data(0x607A, 0))[0]
+                lo = struct.unpack("<i", node.get_data(0x607D, 1))[0]
+                hi = struct.unpack("<i", node.get_data(0x607D, 2))[0]
+                if lo < hi:  # CiA 402: the position demand stays within the software position limits
+                    tgt = min(max(tgt, lo), hi)
+                node.data_store.setdefault(0x6064, {})[0] = struct.pack("<i", tgt)
             sw = struct.unpack("<H", node.get_data(0x6041, 0))[0]
             sw_per_sync[n].append(sw)
             tmap = node.tpdo[1]

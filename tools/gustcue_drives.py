@@ -18,7 +18,7 @@ Each emulated drive (node ids 1..6 by default, --nodes) behaves like a CiA 301/4
 * SDO server (expedited, and segmented for the device name 0x1008): 0x1000, 0x1001, 0x1005, 0x1006,
   0x1008, 0x1014, 0x1016, 0x1017, 0x1018, 0x1400, 0x1600, 0x1800, 0x1A00 (PDO communication and
   mapping, the CiA 301 rules for changing them), 0x603F, 0x6040, 0x6041, 0x605A, 0x6060 (only 8 =
-  CSP accepted), 0x6061, 0x6064, 0x6065, 0x606C, 0x607A, 0x60C2, 0x60F4, 0x6502. Anything else: abort
+  CSP accepted), 0x6061, 0x6064, 0x6065, 0x606C, 0x607A, 0x607D, 0x60C2, 0x60F4, 0x6502. Anything else: abort
   0x06020000 (object does not exist); a missing sub-index 0x06090011; a wrong size 0x06070010;
   write to read-only 0x06010002; a value out of range 0x06090030.
 * Default PDOs (REFERENCE section 7): RPDO1 COB-ID 0x200+id, transmission type 1, mapping
@@ -39,7 +39,8 @@ Each emulated drive (node ids 1..6 by default, --nodes) behaves like a CiA 301/4
   first-order lag: --follow lag --lag-ms TAU) while operation enabled in CSP (0x6061 = 8), and then
   sends TPDO1 (types 1..240: every N-th SYNC; other TPDO types are accepted but not sent).
   Asynchronous RPDOs (254/255) apply at once. Only PDO1 exists (0x1401, 0x1801, ... abort).
-* Checks a CSP drive makes: 0x6065 following error window (counts; 0 = off) -> fault 0x8611;
+* Checks a CSP drive makes: 0x607D software position limits (min < max: the target is clamped into
+  them, counted as target_clamped); 0x6065 following error window (counts; 0 = off) -> fault 0x8611;
   --max-step COUNTS (a target step per SYNC larger than that, e.g. a jump at enable) -> fault 0x8611;
   --rpdo-timeout N (N SYNC periods without an RPDO1 in operation enabled) -> EMCY 0x8250 + fault;
   an RPDO shorter than its mapping -> EMCY 0x8210, not processed.
@@ -258,6 +259,9 @@ def build_od(node_id, cfg):
     add(0x6065, 0, "following error window", "u32", "rw", 0)
     add(0x606C, 0, "velocity actual value", "i32", "ro", 0, "t")
     add(0x607A, 0, "target position", "i32", "rw", cfg.initial_position(node_id), "r")
+    add(0x607D, 0, "software position limit: highest sub-index", "u8", "ro", 2)
+    add(0x607D, 1, "min position limit", "i32", "rw", -(1 << 31))
+    add(0x607D, 2, "max position limit", "i32", "rw", (1 << 31) - 1)
     add(0x60C2, 0, "interpolation time period: highest sub-index", "u8", "ro", 2)
     add(0x60C2, 1, "interpolation time period value", "u8", "rw", 1)
     add(0x60C2, 2, "interpolation time index", "i8", "rw", -3)
@@ -680,6 +684,11 @@ class Drive:
         prev_pos = self.v(0x6064)
         if following:
             target = self.v(0x607A)
+            lo, hi = self.v(0x607D, 1), self.v(0x607D, 2)
+            if lo < hi:  # 0x607D: the position demand is clamped into the software position limits
+                if not lo <= target <= hi:
+                    self.stats["target_clamped"] = self.stats.get("target_clamped", 0) + 1
+                target = min(max(target, lo), hi)
             step = abs(target - target_before)
             if self.cfg.max_step and step > self.cfg.max_step:
                 out += self.fault(0x8611, "target step %d counts > --max-step %d" % (step, self.cfg.max_step), now)

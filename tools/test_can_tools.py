@@ -838,6 +838,24 @@ def drive_unit_checks(tap):
            "--realistic-status: 0x1237", bad)
 
     bad = []
+    d = mk()
+    # 0x607D written by SDO (signed, 4 bytes): a target beyond the limits is clamped, inside it is followed
+    d.on_sdo(bytes([0x23, 0x7D, 0x60, 1]) + struct.pack("<i", -1000), 0.0)
+    d.on_sdo(bytes([0x23, 0x7D, 0x60, 2]) + struct.pack("<i", 2000), 0.0)
+    for k, cw in enumerate((0x06, 0x07, 0x0F)):
+        rpdo(d, cw, 0, 0.002 * (k + 1))
+    got = []
+    for k, tgt in enumerate((1500, 2500, -3000, 10)):
+        rpdo(d, 0x0F, tgt, 0.010 + 0.002 * k)
+        got.append(d.v(0x6064))
+    if (d.v(0x607D, 1), d.v(0x607D, 2)) != (-1000, 2000) or got != [1500, 2000, -1000, 10]:
+        bad.append("0x607D [%d, %d]: positions %s, expected [1500, 2000, -1000, 10]"
+                   % (d.v(0x607D, 1), d.v(0x607D, 2), got))
+    if d.stats.get("target_clamped") != 2:
+        bad.append("target_clamped %s, expected 2" % d.stats.get("target_clamped"))
+    tap.ok(not bad, "0x607D software position limits: targets clamped into [min, max], counted", bad)
+
+    bad = []
     d = gd.Drive(1, gd.DriveConfig(factory_pdo="empty", verbose=0), logs.append)
     d.power_on(0.0)
     if d.v(0x1600, 0) != 0 or d.v(0x1A00, 0) != 0 or d.v(0x1800, 2) != 255:
