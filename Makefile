@@ -47,7 +47,7 @@ BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 PLUGIN := $(BUILD)/gustcue.so
 HOST   := $(BUILD)/gustcue-host
 
-.PHONY: all check check-asan bench demo install uninstall clean deps check-vcan-smoke
+.PHONY: all check check-asan bench demo install uninstall clean deps check-vcan-smoke check-vcan
 all: $(PLUGIN) $(HOST)
 
 $(BUILD)/obj/%.o: src/%.c $(wildcard src/*.h) include/gustcue/gustcue.h
@@ -108,6 +108,11 @@ check-vcan-smoke:
 	    echo "check-vcan-smoke: no native vcan here (ip link add ... type vcan failed): running it in a VM"; \
 	    BUILD=$(BUILD) sh tests/vm/run-in-vm.sh sh tests/vm/vcan-smoke.sh; \
 	fi
+
+# The vcan integration tests alone (make check runs them too): natively when this kernel can make a
+# vcan interface, else in the VM; see tests/test_vcan.sh.
+check-vcan: $(PLUGIN) $(HOST)
+	@BUILD=$(BUILD) PYTHON=$(PYTHON) sh tests/test_vcan.sh
 
 bench: $(PLUGIN) $(BENCH_BIN)
 	@$(BUILD)/bench/bench_frame $(PLUGIN) plugin.conf
