@@ -139,7 +139,7 @@ vc_host() {
     vc_env host_args "$*"
     vc_log "gustcue-host $*"
     vc_env host_start "$(date +%s.%N)"
-    timeout -k 5 "${VC_HOST_TIMEOUT:-120}" "$BUILD/gustcue-host" --plugin "$BUILD/gustcue.so" \
+    timeout -k 5 "${VC_HOST_TIMEOUT:-120}" $VC_HOST_PRIO "$BUILD/gustcue-host" --plugin "$BUILD/gustcue.so" \
         --conf "$VC_DIR/plugin.conf" --realtime --out "$VC_DIR/host.csv" "$@" 2>"$VC_DIR/host.err" &
     VC_HOST=$!
     VC_PIDS="$VC_PIDS $VC_HOST"

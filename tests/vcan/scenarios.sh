@@ -42,6 +42,14 @@ VC_CONF_EXTRA=${VC_CONF_EXTRA:-}
 VC_PY=${VC_PY:-$BUILD/can-venv/bin/python}
 . tests/vcan/lib.sh
 
+# Natively the host's frame loop (which sends the SYNCs with [motion] thread = false) runs SCHED_FIFO
+# when it may, as a simulator host's would: verify's 10 % SYNC bound is 200 us at 500 Hz. Not in the
+# VM, where it would only take the vCPU from the drives.
+VC_HOST_PRIO=
+if [ "$VC_PATH" = native ] && command -v chrt >/dev/null 2>&1 && chrt -f 70 true 2>/dev/null; then
+    VC_HOST_PRIO="chrt -f 70"
+fi
+
 trap 'vc_kill_all' EXIT
 trap 'vc_kill_all; exit 130' INT
 trap 'vc_kill_all; exit 143' TERM
@@ -120,7 +128,7 @@ sc_busoff() {
 ALL="nominal watchdog heartbeat emcy fault busoff"
 [ $# -gt 0 ] || set -- $ALL
 mkdir -p "$VC_OUT" "$VC_WORK" || exit 1
-echo "# vcan scenarios on $VC_IF ($VC_PATH), [motion] rate_hz $VC_RATE: $*"
+echo "# vcan scenarios on $VC_IF ($VC_PATH), [motion] rate_hz $VC_RATE${VC_HOST_PRIO:+, host under $VC_HOST_PRIO}: $*"
 vc_drives_start plugin.conf || exit 1
 failed=
 for s in "$@"; do

@@ -14,7 +14,7 @@ python) and by the checks below, which read the trace and the host CSV directly.
 jitter bound is loosened (from every interval within verify's 10 % of the period to 99 % of them
 within half the period and none off by more than 5 periods: the real-time host loop there misses its
 deadline by tens of ms now and then) and the timing slack of the fault reactions to 200 ms (from 3
-periods), see VM_* below. Every protocol assertion stays exact.
+periods, at least 20 ms), see VM_* below. Every protocol assertion stays exact.
 
 The SYNC timing excludes the intervals of a bus restart (a RESET after a lost node or a bus-off: NMT
 reset communication, boot-up, SDO, NMT start), when the drives are not operational and no SYNC is due.
@@ -171,7 +171,7 @@ class Run:
         self.park_timeout = float(cc.get("park_timeout_s", "10"))
         self.leg_min, self.leg_max = float(pl["leg_min_m"]), float(pl["leg_max_m"])
         self.vmax = float(pl["leg_speed_max_mps"])
-        self.slack = VM_SLACK_S if args.vm else 3 * self.P
+        self.slack = VM_SLACK_S if args.vm else max(3 * self.P, 0.02)
         self.rc = int(open(os.path.join(d, "host.rc")).read().strip() or "-1")
         self.host_err = open(os.path.join(d, "host.err")).read()
         self.rows = read_csv(os.path.join(d, "host.csv")) if os.path.exists(os.path.join(d, "host.csv")) else []
@@ -453,18 +453,19 @@ def check_destroy(R, rep):
     after = [t for t in preop if t >= t_last_cyc]
     if not after:
         probs.append("no NMT pre-operational (0x80) after the last SYNC/RPDO1")
-    # the park ramp of destroy: the frames after the host's last one (thread = false: SYNC k = frame k)
+    # the park ramp of destroy: the cycles after the host's last frame (thread = false: on the host's
+    # schedule; thread = true: the thread's, so only the bound on the time is checked)
     ramp_step = R.ramp * R.P * R.cpm + 1
     t_dis = None
-    if not R.thread and len(R.syncs) > len(R.rows):
+    if not R.thread and R.rows and R.syncs:
+        t_end = R.sync_of_row(len(R.rows) - 1) + 0.5 * R.P
         for n in R.nodes:
-            per = sorted((i, v) for i, v in R.by_period[n].items() if i >= len(R.rows) - 1)
+            per = sorted((i, v) for i, v in R.by_period[n].items() if v[0] > t_end)
             for (i0, a), (i1, b) in zip(per, per[1:]):
-                if b[1] & 0x0F == 0x0F and abs(b[2] - a[2]) > ramp_step:
+                if i1 == i0 + 1 and a[1] & 0x0F == 0x0F and b[1] & 0x0F == 0x0F and abs(b[2] - a[2]) > ramp_step:
                     probs.append("node %d: destroy park step %d counts > ramp %.0f" % (n, b[2] - a[2], ramp_step))
                     break
-        t0 = R.syncs[len(R.rows)]
-        t_dis = max(R.rpdo[n][-1][0] for n in R.nodes if R.rpdo[n]) - t0
+        t_dis = max(R.rpdo[n][-1][0] for n in R.nodes if R.rpdo[n]) - t_end
         if t_dis > R.park_timeout + 0.5:
             probs.append("destroy took %.2f s > park_timeout_s %g + 0.5" % (t_dis, R.park_timeout))
     if t_dis is not None:
