@@ -13,11 +13,12 @@
 # (tests/vm/run-in-vm.sh: TCG, slow; the first run installs qemu, busybox-static, can-utils with apt
 # and downloads the kernel, ~70 MB). Under TCG the scenarios run at [motion] rate_hz = 50 with
 # [can] sync_period_us = 20000: six python drives in one process cannot keep up with more there
-# (measured: at 100 Hz they fall behind by seconds, miss RPDOs and starve their heartbeats), and the
-# SYNC jitter bound is loosened to half the period (vcan_check.py --vm); natively they run at the
-# shipped 500 Hz with verify's 10 % bound. The VM also raises [can] heartbeat_timeout_ms to 1000 (why:
-# see below). Skips (loudly) only when neither is possible, or without
-# the python-can/canopen venv (tests/can-venv.sh, shared with test_can_tools.sh).
+# (measured at 100 Hz: 20 cycles behind, heartbeats missing for 1.6 s), the SYNC jitter bound is
+# loosened (vcan_check.py --vm) and so is the plugin's own timing supervision ([can]
+# heartbeat_timeout_ms, following_error_max_m, tpdo_miss_max; why: see below). Natively they run at
+# the shipped 500 Hz with verify's 10 % bound and the shipped supervision. Skips (loudly) only when
+# neither is possible, or without the python-can/canopen venv (tests/can-venv.sh, shared with
+# test_can_tools.sh). The VM run takes about 2 minutes (six scenarios, 72 s of flight).
 #
 # Environment: BUILD (default build), PYTHON, GUSTCUE_VCAN_PATH (native or vm: force one),
 # GUSTCUE_VM_TIMEOUT (default here 600 s), VC_RATE (override the rate).
@@ -135,12 +136,14 @@ else
     VMB=$BUILD
     parent=$(dirname "$BUILD")
     [ "$parent" != . ] && [ -f "$parent/vm/kernel/.complete" ] && VMB=$parent
-    # [can] heartbeat_timeout_ms 1000 instead of 250 in the VM: the python drives produce their
-    # heartbeats only between bursts of frames, and under TCG they were seen to go 600 ms without one
-    # while their TPDOs kept coming (the heartbeat scenario still checks the detection against
-    # the configured timeout).
+    # The plugin's timing supervision is loosened in the VM, where the python drives fall behind now
+    # and then (TCG): [can] heartbeat_timeout_ms 1000 instead of 250 (they produce heartbeats only
+    # between bursts of frames, and went 600 ms without one while their TPDOs kept coming),
+    # following_error_max_m 0.1 instead of 0.02 and tpdo_miss_max 50 instead of 10 (their TPDOs
+    # came 5 cycles late, which the plugin takes for a following error). The fault scenarios check
+    # the reactions against the configured values; the protocol assertions are unchanged.
     GUSTCUE_VM_TIMEOUT=${GUSTCUE_VM_TIMEOUT:-600} VC_RATE=$rate VC_IF=vcan0 VC_PATH=vm VC_OUT=$VC_OUT \
-        VC_CONF_EXTRA="can.heartbeat_timeout_ms=1000" \
+        VC_CONF_EXTRA="can.heartbeat_timeout_ms=1000;can.following_error_max_m=0.1;can.tpdo_miss_max=50" \
         VC_WORK=/tmp/gustcue-vcan BUILD=$VMB \
         sh tests/vm/run-in-vm.sh env BUILD="$BUILD" sh tests/vcan/scenarios.sh $SCENARIOS >"$T/run.raw" 2>&1
     src=$?
