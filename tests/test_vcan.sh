@@ -178,5 +178,28 @@ done <"$T/check.out"
 if [ $crc -ne 0 ] && [ "$nfail" -eq 0 ]; then
     not_ok "tests/vcan/vcan_check.py exited $crc"
 fi
+# 5. the checks can fail: a copy of the nominal run with one RPDO1 of node 3 dropped, 1 mm added to
+#    leg 1 in one CSV row and the closing NMT pre-operational removed must fail exactly those checks.
+C=$VC_OUT/corrupted/nominal
+if [ -s "$VC_OUT/nominal/trace.log" ] && [ -s "$VC_OUT/nominal/host.csv" ]; then
+    rm -rf "$VC_OUT/corrupted"
+    mkdir -p "$C"
+    cp "$VC_OUT/nominal/"* "$C/"
+    awk '/ 203#/ && ++k == 100 { next } { print }' "$VC_OUT/nominal/trace.log" | sed '/ 000#8000$/d' >"$C/trace.log"
+    awk -F, -v OFS=, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "leg_1_m") c = i }
+                      NR == 151 { $c = sprintf("%.17g", $c + 0.001) } { print }' "$VC_OUT/nominal/host.csv" >"$C/host.csv"
+    "$VPY" tests/vcan/vcan_check.py $VM_ARG --python "$VPY" "$VC_OUT/corrupted" nominal >"$T/corrupt.out" 2>&1
+    missed=
+    for want in "exactly one RPDO1 per node" "every RPDO1 target is round" "destroy parks" "gustcue-canlog verify"; do
+        grep -q "^not ok - nominal: $want" "$T/corrupt.out" || missed="$missed; $want"
+    done
+    others=$(grep '^not ok' "$T/corrupt.out" | grep -v 'exactly one RPDO1\|every RPDO1 target is round\|destroy parks\|gustcue-canlog verify\|host CSV legs' | head -n 2)
+    if [ -z "$missed" ] && [ -z "$others" ]; then
+        ok "the checks catch a corrupted copy of the nominal run (an RPDO1 dropped, a leg off by 1 mm, no closing NMT)"
+    else
+        not_ok "the checks catch a corrupted copy of the nominal run: missed${missed:- nothing}; unexpected: ${others:-none}"
+    fi
+fi
+
 [ "$nfail" -eq 0 ] || echo "# the recorded runs are in $VC_OUT/<scenario>/ (trace.log, host.csv, verify.txt, ...)"
 finish

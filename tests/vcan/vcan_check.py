@@ -320,7 +320,8 @@ def run_verify(R, rep, legs=False, allowed=()):
         but.append("%d of the bus restart (its SYNC pause%s)" % (
             n_restart, "; the CSP mode written again after the first enable" if any("CSP mode" in v for v in viol) else ""))
     rep.check(not unexpected and p.returncode in (0, 1),
-              "%s: gustcue-canlog verify: %s" % (R.name, "PASS" if not viol else "no violations but %s" % ", ".join(but)),
+              "%s: gustcue-canlog verify: %s" % (R.name, "PASS" if not viol else "no violations" + (
+                  " but %s" % ", ".join(but) if but else "")),
               "%d other violations, e.g. %s (%s)" % (len(unexpected), "; ".join(unexpected[:4]), os.path.join(R.dir, "verify.txt")))
     return R.verify_json
 
