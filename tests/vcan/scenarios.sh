@@ -12,7 +12,8 @@
 # comes after CONNECTING and the ENGAGING ramp from the park pose to neutral (2 s for the shipped
 # 0.18 m at 0.1 m/s), so the faults come at T = 3.5; each RESET (host time) comes after the park that
 # follows, which takes up to [can] heartbeat_timeout_ms + 2.2 s.
-#   nominal    [motion] thread = false, 1 host frame = 1 motion step = 1 SYNC; heave sine; 6 s.
+#   nominal    [motion] thread = false, 1 host frame = 1 motion step = 1 SYNC; heave sine, the host
+#              paused from 4 to 4.5 s (HOLD); 6 s.
 #   watchdog   thread = true with a 60 Hz host; the host stops calling frame() at 4 s for 2.5 s
 #              (gustcue-host --stall-at), RESET at 6 s; level flight (the targets hold still while
 #              ACTIVE, so the park ramp is plain in the trace); 10 s.
@@ -61,7 +62,8 @@ FT=3.5 # fault time, s after the first SYNC
 sc_nominal() {
     vc_conf "motion.thread=false"
     vc_record || return 1
-    vc_host --rate "$R" --duration 6 --input 'sine:fz:1.5:3'
+    vc_env pause_s "4 4.5"
+    vc_host --rate "$R" --duration 6 --input 'sine:fz:1.5:3+pause:4:4.5'
     vc_host_wait
     vc_end
 }

@@ -611,7 +611,17 @@ def check_no_active(R, rep, t0, t1, state_end, bits_end, text):
 # ---- the scenarios ------------------------------------------------------------------------------------------------
 def sc_nominal(R, rep):
     check_host(R, rep)
-    check_engage(R, rep, 0, len(R.rows), "frames")
+    p0, p1 = [float(x) for x in R.env["pause_s"].split()]
+    kp0, kp1 = R.row_at(p0), R.row_at(p1)
+    check_engage(R, rep, 0, kp0, "frames")
+    # the host's PAUSED: HOLD exactly in the paused frames, the legs brought to rest, then ACTIVE again
+    check_sequence(R, rep, kp0, len(R.rows), [HOLD, ACTIVE], "paused from t=%g to %g s" % (p0, p1))
+    hold = [k for k, r in enumerate(R.rows) if r["state"] == HOLD]
+    paused = [k for k, r in enumerate(R.rows) if r["flags"] & 1]
+    still = hold and max(abs(a - b) for a, b in zip(R.rows[hold[-1]]["legs"], R.rows[hold[-1] - 1]["legs"]))
+    rep.check(hold == paused and still is not None and still <= 1e-9,
+              "%s: HOLD in exactly the %d paused frames, the legs at rest by its end" % (R.name, len(paused)),
+              "HOLD rows %s, paused rows %s, last HOLD step %s m" % (hold[:1] + hold[-1:], paused[:1] + paused[-1:], still))
     check_no_can_faults(R, rep, 0, len(R.rows), "every frame")
     check_legs_csv(R, rep)
     run_verify(R, rep, legs=True)
