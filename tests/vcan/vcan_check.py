@@ -527,8 +527,9 @@ def check_fault_episode(R, rep, t_event, what, expect_bits, bound_s, lower_s=0.0
     """thread = false. The first non-ACTIVE row after the event: PARKING with exactly expect_bits (causes and
     legs), within bound_s (+ slack) of t_event (a trace time, s); then FAULT once parked; every PARKING/FAULT
     row until t_end (host time) carries exactly those bits; the legs ramp at <= ramp_speed_mps to the park
-    pose and stay there (but the legs in held, whose drive stopped where it was: their command holds
-    the drive's position actual). Returns the figures."""
+    pose and stay there (but the legs in held, whose faulted drive stopped where it was and cannot be
+    parked: their command holds the drive's position actual; they are left out of the ramp, the park
+    pose and the park time). Returns the figures."""
     rows = R.rows
     k_evt = None
     for k in range(len(rows)):
@@ -561,21 +562,27 @@ def check_fault_episode(R, rep, t_event, what, expect_bits, bound_s, lower_s=0.0
     if kf is None or rows[kf]["state"] != FAULT:
         rep.check(False, "%s: PARKING ends in FAULT" % R.name, "then %s" % R.seq_text(kp, kend))
         return {"delay": delay}
-    dist = max(abs(L - R.park) for L in rows[kp - 1]["legs"])
+    free = [i for i in range(6) if i not in held]
+    dist = max(abs(rows[kp - 1]["legs"][i] - R.park) for i in free)
     t_fault = rows[kf]["t"] - rows[kp]["t"]
     fast = [(k, i) for k in range(kp, kf + 1) for i in range(6) if i not in held and
             abs(rows[k]["legs"][i] - rows[k - 1]["legs"][i]) > R.ramp * rows[k]["dt"] * (1 + 1e-6) + 1e-9]
-    parked = all(abs(L - R.park) <= SETTLE_M + 1e-9 for L in rows[kf]["legs"])
-    rep.note("%s: PARKING %.3f s for %.4f m, then FAULT at t=%.3f s" % (R.name, t_fault, dist, rows[kf]["t"]))
-    rep.check(not fast and parked and t_fault <= dist / R.ramp + 3 / R.rate + R.slack,
-              "%s: PARKING ramps to the park pose at <= %g m/s, then FAULT (%.2f s for %.3f m)" % (R.name, R.ramp, t_fault, dist),
+    parked = all(abs(rows[kf]["legs"][i] - R.park) <= SETTLE_M + 1e-9 for i in free)
+    kfree = R.first_row(lambda r: all(abs(r["legs"][i] - R.park) <= SETTLE_M + 1e-9 for i in free), kp)
+    t_free = rows[kfree]["t"] - rows[kp]["t"] if kfree is not None else float("inf")
+    rep.note("%s: PARKING: the legs%s at the park pose %.3f s after it began (%.4f m), FAULT at t=%.3f s (%.3f s)" % (
+        R.name, " but %s" % ",".join(str(i + 1) for i in held) if held else "", t_free, dist, rows[kf]["t"], t_fault))
+    rep.check(not fast and parked and t_free <= dist / R.ramp + 3 / R.rate + R.slack,
+              "%s: PARKING ramps the legs%s to the park pose at <= %g m/s (%.2f s for %.3f m), then FAULT" % (
+                  R.name, " but %s" % ",".join(str(i + 1) for i in held) if held else "", R.ramp, t_free, dist),
               "%d too fast steps, FAULT legs %s" % (len(fast), " ".join("%.4f" % L for L in rows[kf]["legs"])))
     seg = R.segments(rows[kf:kend])
     wrong = [(k, rows[k]["faults"] & CAN_BITS) for k in range(kp, kend) if rows[k]["faults"] & CAN_BITS != expect_bits]
-    moved = [k for k in range(kf, kend) if any(abs(L - R.park) > SETTLE_M + 1e-9 for L in rows[k]["legs"])]
+    moved = [k for k in range(kf, kend) if any(abs(rows[k]["legs"][i] - R.park) > SETTLE_M + 1e-9 for i in free)]
     rep.check([s for s, _, _ in seg] == [FAULT] and not wrong and not moved,
-              "%s: FAULT holds the park pose with the bits latched (%s) until %s" % (
-                  R.name, fnames(expect_bits), "the RESET at t=%g s" % t_end if t_end is not None else "the end"),
+              "%s: FAULT holds the park pose%s with the bits latched (%s) until %s" % (
+                  R.name, " (but legs %s)" % ",".join(str(i + 1) for i in held) if held else "", fnames(expect_bits),
+                  "the RESET at t=%g s" % t_end if t_end is not None else "the end"),
               "%s; %d rows with other bits (%s)" % (R.seq_text(kf, kend), len(wrong), fnames(wrong[0][1]) if wrong else ""))
     return {"delay": delay, "t_fault": t_fault}
 
