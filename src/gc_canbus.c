@@ -310,8 +310,10 @@ static int32_t iabs_diff(int32_t a, int32_t b)
 
 static int drive_ready(const gc_canbus_node *n)
 {
+    /* statusword bit 12 ("drive follows the command value" in CSP) is not required: not every drive
+     * sets it (REFERENCE 7 lists the states without it); bit 13, a following error, is a fault */
     return n->have_tpdo && gc_cia402_decode(n->statusword) == GC_402_OPERATION_ENABLED &&
-           (n->statusword & GC_402_SW_CSP_FOLLOWING) && !(n->statusword & GC_402_SW_CSP_FOLLOW_ERR);
+           !(n->statusword & GC_402_SW_CSP_FOLLOW_ERR);
 }
 
 static void running(gc_canbus *bus, int enable, const double *legs_m, gc_canbus_status *st)
@@ -344,7 +346,10 @@ static void running(gc_canbus *bus, int enable, const double *legs_m, gc_canbus_
         n->follow_err = 0;
         if (s == GC_402_OPERATION_ENABLED && n->tpdo_fresh && iabs_diff(n->actual, n->sent_hist[1]) > max_counts)
             n->follow_err = 1;
-        gc_cia402_set_target(&n->drv, enable ? GC_402_TARGET_ENABLED : GC_402_TARGET_DISABLED);
+        /* GC_CANBUS_ENABLE_KEEP: a drive in fault stays in fault (no fault reset without the host) */
+        const int faulted = s == GC_402_FAULT || s == GC_402_FAULT_REACTION_ACTIVE;
+        const int on = enable == GC_CANBUS_ENABLE || (enable == GC_CANBUS_ENABLE_KEEP && !faulted);
+        gc_cia402_set_target(&n->drv, on ? GC_402_TARGET_ENABLED : GC_402_TARGET_DISABLED);
         cw[i] = gc_cia402_step(&n->drv, n->statusword);
         if (s != GC_402_OPERATION_ENABLED)
             n->hold = n->actual;

@@ -17,13 +17,14 @@
  *        ERROR   start-up failed after 1 + startup_retries attempts: nothing is sent; message says why
  *      A failed attempt (boot-up timeout, SDO abort / timeout / mismatch) starts again at RESET while
  *      retries remain; the message keeps the FIRST error. NMT start is never sent after a failed CONFIG.
- *   3. in RUNNING: each drive's controlword from gc_cia402_step (target ENABLED when enable, else
- *      DISABLED) on its latest statusword, and its target position:
+ *   3. in RUNNING: each drive's controlword from gc_cia402_step (target ENABLED when enable, but not
+ *      for a drive in fault with GC_CANBUS_ENABLE_KEEP; else DISABLED) on its latest statusword, and
+ *      its target position:
  *        - while the drive is not in Operation enabled: its position actual (no jump when it enables);
  *        - once in Operation enabled but before every drive is ready: the position it had when it
  *          enabled (held, so the target does not creep after the actual);
- *        - when every drive is ready (Operation enabled and CSP "following", statusword bit 12) at the
- *          start of the cycle and enable is set ("tracking"): round((legs_m[i] - offset) * counts_per_m).
+ *        - when every drive is ready (Operation enabled, no following error bit 13) at the start of
+ *          the cycle and enable is set ("tracking"): round((legs_m[i] - offset) * counts_per_m).
  *          A commanded leg that is more than following_error_max_m from the actual leg is NOT sent (the
  *          previous target is kept) and raises that node's following-error bit: no jumps.
  *        - once engaged (all were ready together, with enable and legs), a drive that drops out of
@@ -150,7 +151,12 @@ typedef struct gc_canbus {
 int gc_canbus_init(gc_canbus *bus, gc_can_transport *t, const gc_canbus_params *params, char *err,
                    size_t err_len);
 
-/* One motion step (see above). enable: the supervisor's enable_drives. legs_m: the commanded legs (may
+/* enable of gc_canbus_cycle */
+#define GC_CANBUS_DISABLE 0     /* every drive to switch on disabled (a fault stays latched) */
+#define GC_CANBUS_ENABLE 1      /* every drive to Operation enabled, a drive in fault reset first */
+#define GC_CANBUS_ENABLE_KEEP 2 /* keep enabled what is not in fault; a drive in fault stays there */
+
+/* One motion step (see above). enable: GC_CANBUS_DISABLE, _ENABLE or _ENABLE_KEEP. legs_m: the commanded legs (may
  * be NULL: then nothing is tracked). st (may be NULL) gets the status. Returns 0, or -EINVAL for a
  * NULL bus. */
 int gc_canbus_cycle(gc_canbus *bus, uint64_t now_us, int enable, const double legs_m[GC_CANBUS_NODES],

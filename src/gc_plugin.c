@@ -31,7 +31,7 @@
 #define BLOCK2_ATOL 1e-8
 #define BLOCK2_MAX_STEPS 50
 /* [can]: a ramp leg within this of its target has arrived, m */
-#define CAN_SETTLE_M 1e-4
+#define CAN_SETTLE_M 1e-6
 /* [can]: after a host RESET re-engages, a drive's own fault (statusword, EMCY) is given this long to be
  * reset by the enable sequence (fault reset, then 0x06 0x07 0x0F) before it counts again, s */
 #define CAN_FAULT_RESET_S 0.5
@@ -85,6 +85,7 @@ struct gustcue_plugin {
     double silence_s;         /* frame mode: host silence the supervisor sees, s */
     double thread_silence_s;  /* thread mode: motion time since the last input taken, s */
     double connecting_s;      /* time in CONNECTING since it was entered, s */
+    double connect_limit_s;   /* CONNECTING longer than this (the start-up's bound + 1 s) is a fault, s */
     uint32_t latched;         /* fault bits (causes and legs) of the park in progress or done */
     atomic_int shutdown;      /* thread mode: destroy asks the thread to park */
     atomic_int parked_done;   /* thread mode: the thread has parked and disabled the drives */
@@ -176,11 +177,23 @@ static uint32_t can_fault_bits(const gc_canbus_status *st)
     return bits | (legs & ALL_LEGS) << GUSTCUE_FAULT_LEG_SHIFT;
 }
 
+/* CONNECTING for too long: the drives (bit i = leg i) that did not come to Operation enabled. */
+static uint32_t connect_timeout_legs(const gustcue_plugin *p)
+{
+    if (p->sup.state != GUSTCUE_STATE_CONNECTING || p->connecting_s <= p->connect_limit_s)
+        return 0u;
+    uint32_t legs = 0u;
+    for (int i = 0; i < GC_CANBUS_NODES; i++)
+        if (!(p->cst.have_actual >> i & 1u) || gc_cia402_decode(p->cst.statusword[i]) != GC_402_OPERATION_ENABLED)
+            legs |= 1u << i;
+    return legs ? legs : ALL_LEGS;
+}
+
 /* The drives (bit i = leg i) whose faults the supervisor acts on this step. */
 static uint32_t can_fault_legs(const gustcue_plugin *p)
 {
     const gc_canbus_status *st = &p->cst;
-    uint32_t legs = st->drive_faults;
+    uint32_t legs = st->drive_faults | connect_timeout_legs(p);
     if (st->phase == GC_CANBUS_ERROR)
         legs = ALL_LEGS;
     const uint32_t state = p->sup.state;
@@ -225,19 +238,22 @@ static uint32_t can_motion_step(gustcue_plugin *p, const can_ctl *ctl)
     gustcue_frame_out *o = &p->out;
     const uint32_t before = p->sup.state;
     const int watchdog = ctl->since_host_s > p->conf.can.watchdog_s;
+    const uint32_t late = connect_timeout_legs(p); /* before the supervisor leaves CONNECTING for it */
     /* legs whose drive reports and is not in Operation enabled: the bus sends them their position actual,
-     * so that is their command (the limiter holds them there, from rest) */
+     * so that is their command (the limiter holds them there, from rest). A drive that lags (a following
+     * error) is not held: snapping its command back to a late position actual would be a jump; the bus
+     * never sends it a target beyond following_error_max_m from its actual instead. */
     uint32_t idle = 0u;
     for (int i = 0; i < GC_LEGS; i++)
         if ((p->cst.have_actual >> i & 1u) && gc_cia402_decode(p->cst.statusword[i]) != GC_402_OPERATION_ENABLED)
             idle |= 1u << i;
-    idle |= p->cst.fault_following & p->cst.have_actual; /* a drive that does not follow: no command runs away */
     const gc_supervisor_in si = {p->cst.drives_ready, can_fault_legs(p), ctl->since_host_s, ctl->paused, ctl->reset,
                                  ctl->shutdown, o->leg_m, idle};
     gc_supervisor_step(&p->sup, &si, &p->sout);
     const gc_supervisor_out *so = &p->sout;
     const uint32_t state = so->state;
-    const uint32_t now_bits = can_fault_bits(&p->cst) | (watchdog ? GUSTCUE_FAULT_WATCHDOG : 0u);
+    const uint32_t now_bits = can_fault_bits(&p->cst) | (watchdog ? GUSTCUE_FAULT_WATCHDOG : 0u) |
+                              (late ? GUSTCUE_FAULT_STARTUP | late << GUSTCUE_FAULT_LEG_SHIFT : 0u);
     uint32_t faults = 0u;
 
     if (state == GUSTCUE_STATE_CONNECTING && before != GUSTCUE_STATE_CONNECTING) {
@@ -272,7 +288,9 @@ static uint32_t can_motion_step(gustcue_plugin *p, const can_ctl *ctl)
     } else {
         faults |= limit_legs(p, so->target_legs_m, NULL) & ~GUSTCUE_FAULT_LIMITED; /* a ramp is limited by design */
     }
-    can_cycle(p, so->enable_drives, o->leg_m);
+    /* faults are reset (by the enable sequence) only in CONNECTING: after create() or the host's RESET */
+    can_cycle(p, !so->enable_drives ? GC_CANBUS_DISABLE
+                 : state == GUSTCUE_STATE_CONNECTING ? GC_CANBUS_ENABLE : GC_CANBUS_ENABLE_KEEP, o->leg_m);
     o->state = state;
     const int parked = state == GUSTCUE_STATE_PARKING || state == GUSTCUE_STATE_PARKED || state == GUSTCUE_STATE_FAULT;
     return faults | now_bits | (parked ? p->latched : 0u);
@@ -312,6 +330,7 @@ static int can_create(gustcue_plugin *p, char *err, size_t err_len)
     const gc_canbus_params *b = &cc->bus;
     const double attempt_s = (b->boot_timeout_ms + 64.0 * b->sdo_timeout_ms) * 1e-3 + 0.1;
     const double limit_s = (1.0 + b->startup_retries) * attempt_s + 1.0;
+    p->connect_limit_s = limit_s + 1.0; /* a restart's start-up, then the enable sequence */
     const uint64_t n_max = (uint64_t)ceil(limit_s * 1e6 / b->sync_period_us);
     uint64_t deadline_us = mono_us();
     p->can_now_us = p->hooks.no_sleep ? 0u : deadline_us;

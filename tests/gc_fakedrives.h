@@ -75,6 +75,9 @@ typedef struct gc_fakedrive {
     int stuck;                        /* does not follow the target */
     int follow_bit13;                 /* reports a CSP following error (statusword bit 13) */
     int32_t lag_counts;               /* > 0: moves at most this many counts per SYNC (0 = exact) */
+    int plain_status;                 /* statusword without bits 4, 9 and 12 (a minimal CiA 402 drive) */
+    int local_control;                /* ignores the controlword (local mode: statusword bit 9 clear) */
+    uint64_t fault_resets;            /* rising edges of controlword bit 7 received */
     uint16_t abort_index;             /* non-zero: SDO access to abort_index:abort_sub aborts */
     uint8_t abort_sub;
 } gc_fakedrive;
@@ -164,6 +167,10 @@ static inline uint16_t gc_fd_statusword(const gc_fakedrive *d)
     }
     if (d->follow_bit13 && d->s == GC_402_OPERATION_ENABLED)
         sw |= GC_402_SW_CSP_FOLLOW_ERR;
+    if (d->plain_status)
+        sw &= (uint16_t)~(GC_402_SW_VOLTAGE_ENABLED | GC_402_SW_REMOTE | GC_402_SW_CSP_FOLLOWING);
+    if (d->local_control)
+        sw &= (uint16_t)~GC_402_SW_REMOTE;
     return sw;
 }
 
@@ -220,8 +227,11 @@ static inline void gc_fd_unexpected(gc_fakedrives *b, const char *what)
  * which an EMCY was sent sends the EMCY 0x0000 (error reset). */
 static inline void gc_fd_apply_cw(gc_fakedrives *b, gc_fakedrive *d, uint16_t cw)
 {
+    if (d->local_control)
+        return;
     const int rising_reset = (cw & 0x80) && !(d->prev_cw & 0x80);
     d->prev_cw = cw;
+    d->fault_resets += rising_reset ? 1u : 0u;
     if (d->fault) {
         d->s = GC_402_FAULT;
         return;
@@ -642,6 +652,20 @@ static inline void gc_fakedrives_present(gc_fakedrives *b, int i, int present)
 {
     if (gc_fd_ok(i))
         b->d[i].present = present != 0;
+}
+
+/* plain: drive i's statusword has the state bits only (no voltage enabled, remote, CSP following). */
+static inline void gc_fakedrives_plain_status(gc_fakedrives *b, int i, int plain)
+{
+    if (gc_fd_ok(i))
+        b->d[i].plain_status = plain != 0;
+}
+
+/* local: drive i is under local control: it ignores the controlword (statusword bit 9 clear). */
+static inline void gc_fakedrives_local_control(gc_fakedrives *b, int i, int local)
+{
+    if (gc_fd_ok(i))
+        b->d[i].local_control = local != 0;
 }
 
 /* ---- observation ---- */

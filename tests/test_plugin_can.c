@@ -369,6 +369,11 @@ static void run_fault_case(void **state, const fault_case *fc)
     const double t_end = run_until(f, fc->end_state, 4.5, 0.0);
     if (t_end < 0)
         fail_msg("not in state %u 4.5 s after PARKING: state %u", fc->end_state, f->out.state);
+    /* no fault reset without the host's RESET: a faulted drive is still in fault, never got bit 7 */
+    if (fc->kind == F_FAULT_BIT) {
+        assert_int_equal(gc_fakedrives_state(&f->fd, fc->drive), GC_402_FAULT);
+        assert_int_equal(f->fd.d[fc->drive].fault_resets, 0);
+    }
     /* the faults stay reported while parked */
     for (int j = 0; j < 50; j++) {
         frame(f, STEP_S, 0.0, 0u);
@@ -482,10 +487,13 @@ static void test_recovery_after_drive_fault(void **state)
     gc_fakedrives_fault(&f->fd, 1, 0x7121);
     assert_true(run_until(f, GUSTCUE_STATE_FAULT, 5.0, 0.0) > 0);
     gc_fakedrives_clear_fault(&f->fd, 1);
+    const uint64_t resets = f->fd.d[1].fault_resets;
     for (int k = 0; k < 500; k++) {
         frame(f, STEP_S, 0.0, 0u);
         assert_int_equal(f->out.state, GUSTCUE_STATE_FAULT);
     }
+    assert_int_equal(gc_fakedrives_state(&f->fd, 1), GC_402_FAULT); /* and the drive is not reset either */
+    assert_int_equal(f->fd.d[1].fault_resets, resets);
     assert_legs_in_limits(f);
 }
 
@@ -570,6 +578,36 @@ static void test_startup_errors_name_node_and_object(void **state)
     assert_null(gc_plugin_create(f->conf, err, sizeof err));
     if (!strstr(err, "[can] interface nosuchcan0"))
         fail_msg("message: %s", err);
+}
+
+/* A minimal CiA 402 drive (no statusword bit 12 "following", no bit 4, no bit 9) engages all the same. */
+static void test_engage_without_optional_status_bits(void **state)
+{
+    fx *f = *state;
+    write_conf(f, NULL);
+    for (int i = 0; i < 6; i++)
+        gc_fakedrives_plain_status(&f->fd, i, 1);
+    engage(f);
+    assert_int_equal(gc_fakedrives_statusword(&f->fd, 0), 0x0027);
+}
+
+/* A drive that never enables (local control: it ignores the controlword) is a start-up fault after the
+ * start-up's bound (2 x (2 s boot + 64 x 0.1 s SDO) + 0.1 s + 1 s, + 1 s for the enable sequence):
+ * CONNECTING does not wait forever. */
+static void test_connecting_times_out(void **state)
+{
+    fx *f = *state;
+    write_conf(f, NULL);
+    gc_fakedrives_local_control(&f->fd, 4, 1);
+    create_ok(f);
+    const double limit_s = 2 * (2.0 + 6.4 + 0.1) + 1.0 + 1.0;
+    const double t = run_until(f, GUSTCUE_STATE_PARKING, limit_s + 1.0, 0.0);
+    if (!(t > limit_s - 0.01 && t < limit_s + 0.01))
+        fail_msg("PARKING after %.3f s in CONNECTING (bound %.3f s)", t, limit_s);
+    assert_int_equal(f->out.faults & (GUSTCUE_FAULT_STARTUP | GUSTCUE_FAULT_LEGS_MASK),
+                     GUSTCUE_FAULT_STARTUP | GUSTCUE_FAULT_LEG(4));
+    assert_true(run_until(f, GUSTCUE_STATE_FAULT, 1.0, 0.0) > 0);
+    assert_true(f->out.faults & GUSTCUE_FAULT_LEG(4));
 }
 
 /* ---- random faults and hostile frames ---- */
@@ -741,6 +779,8 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_pause_holds, setup, teardown),
         cmocka_unit_test_setup_teardown(test_destroy_parks_then_disables, setup, teardown),
         cmocka_unit_test_setup_teardown(test_startup_errors_name_node_and_object, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_engage_without_optional_status_bits, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_connecting_times_out, setup, teardown),
         cmocka_unit_test_setup_teardown(test_random_faults_never_leave_the_limits, setup, teardown),
         cmocka_unit_test_setup_teardown(test_thread_engages_and_parks_on_host_silence, setup, teardown),
     };
