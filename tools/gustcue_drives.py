@@ -1127,8 +1127,14 @@ class DriveSet:
                 timeout = max(0.0, min(timeout, min(deadlines) - now))
             msg = self.bus.recv(timeout=timeout)
             now = time.monotonic()
+            # drain what is waiting, but at most one batch: heartbeats, injections and the control file
+            # must not starve behind a busy bus (a slow machine never finds the queue empty)
+            n = 0
             while msg is not None:
                 self.dispatch(msg, now)
+                n += 1
+                if n >= 64:
+                    break
                 msg = self.bus.recv(timeout=0)
                 now = time.monotonic()
             if self.pending or self.injected:

@@ -398,7 +398,12 @@ def check_legs_csv(R, rep):
     if not R.thread:  # one motion step per frame: the legs of consecutive rows are one step apart
         for k in range(1, len(R.rows)):
             dt = R.rows[k]["t"] - R.rows[k - 1]["t"]
+            # a drive the faults name (bits 24..29) may be out of Operation enabled: its leg_m is then
+            # its position actual, not a command (the bus check holds the enabled drives' targets)
+            named = (R.rows[k]["faults"] | R.rows[k - 1]["faults"]) >> 24
             for i in range(6):
+                if named >> i & 1:
+                    continue
                 v = abs(R.rows[k]["legs"][i] - R.rows[k - 1]["legs"][i]) / dt
                 vpk = max(vpk, v)
                 if v > R.vmax * (1 + 1e-9) + 1e-9:
