@@ -500,9 +500,10 @@ def engaged_until(R):
     return len(R.rows) if k is None else k
 
 
-def check_engage(R, rep, lo, hi, text):
+def check_engage(R, rep, lo, hi, text, held=()):
     """rows lo..hi-1: CONNECTING -> ENGAGING -> ACTIVE; the engage ramp from the park pose to neutral at
-    no more than ramp_speed_mps, taking at least the distance / ramp speed."""
+    no more than ramp_speed_mps, taking at least the distance / ramp speed. The legs in held start where
+    their drive stopped when it faulted (it did not park), inside the stroke."""
     if not check_sequence(R, rep, lo, hi, [CONNECTING, ENGAGING, ACTIVE], text):
         return None
     seg = R.segments(R.rows[lo:hi])
@@ -519,11 +520,13 @@ def check_engage(R, rep, lo, hi, text):
             v = abs(R.rows[k]["legs"][i] - R.rows[k - 1]["legs"][i]) / dt
             if v > R.ramp * (1 + 1e-6) + 1e-9 and not R.thread:
                 fast.append("row %d leg %d %.4f m/s" % (k, i + 1, v))
-    at_park = all(abs(L - R.park) < 2e-3 for L in legs0)
+    at_park = all(abs(L - R.park) < 2e-3 or (i in held and R.leg_min <= L <= R.leg_max) for i, L in enumerate(legs0))
     rep.note("%s: %s: ENGAGING %.3f s for %.4f m (%.3f m/s), ACTIVE at t=%.3f s" % (
         R.name, text, dur, dist, dist / dur if dur > 0 else 0, R.rows[a0]["t"]))
     rep.check(not fast and at_park and dur >= dist / R.ramp - 3 / R.rate and dist > 0.01,
-              "%s: %s: engages from the park pose at <= ramp_speed_mps %g" % (R.name, text, R.ramp),
+              "%s: %s: engages from the park pose%s at <= ramp_speed_mps %g" % (
+                  R.name, text, " (leg %s where its drive stopped)" % ",".join(str(i + 1) for i in held) if held else "",
+                  R.ramp),
               "start legs %s, %.3f s for %.4f m; %s" % (" ".join("%.4f" % L for L in legs0), dur, dist, "; ".join(fast[:3])))
     return a0
 
@@ -592,7 +595,7 @@ def check_fault_episode(R, rep, t_event, what, expect_bits, bound_s, lower_s=0.0
     return {"delay": delay, "t_fault": t_fault}
 
 
-def check_recovery(R, rep, t_reset, text):
+def check_recovery(R, rep, t_reset, text, held=()):
     """After the host's RESET at t_reset: CONNECTING -> ENGAGING -> ACTIVE, and no CAN fault bits in ACTIVE."""
     k = R.row_at(t_reset)
     if k is None:
@@ -601,7 +604,7 @@ def check_recovery(R, rep, t_reset, text):
         k0 = k
         while k < min(k0 + 3, len(R.rows)) and R.rows[k]["state"] == R.rows[k0 - 1]["state"] in (PARKED, FAULT):
             k += 1
-    a0 = check_engage(R, rep, k, len(R.rows), text)
+    a0 = check_engage(R, rep, k, len(R.rows), text, held)
     if a0 is not None:
         check_no_can_faults(R, rep, a0, len(R.rows), "%s: ACTIVE to the end" % text)
         rep.note("%s: RESET at t=%g s -> ACTIVE at t=%.3f s" % (R.name, t_reset, R.rows[a0]["t"]))
@@ -787,7 +790,7 @@ def sc_fault(R, rep):
     rep.check(fr and fr[0] >= t_r - R.P,
               "%s: node %d's fault is reset (controlword bit 7) only after the host's RESET" % (R.name, node),
               "first fault reset %.3f s %s the RESET" % (abs(fr[0] - t_r), "before" if fr[0] < t_r else "after") if fr else "no fault reset sent")
-    check_recovery(R, rep, r1, "RESET after the drive fault")
+    check_recovery(R, rep, r1, "RESET after the drive fault", held=(leg,))
     check_legs_csv(R, rep)
     run_verify(R, rep, allowed=[r"node %d: EMCY 0x2300" % node])
     check_bus_timing(R, rep)
