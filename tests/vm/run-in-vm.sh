@@ -7,7 +7,8 @@
 # once, without installing it, into $BUILD/vm/kernel/; an initramfs with busybox-static and the
 # needed modules (virtio/9p, can, can-raw, can-dev, vcan) is built once into $BUILD/vm/. The guest
 # mounts this machine's root read-only over 9p, chroots into it (tmpfs over /tmp, /run, /var/tmp,
-# /dev/shm; $BUILD shared read-write at the same path, so CMD's outputs there are visible here
+# /dev/shm; a source tree under one of those shared read-only at its path; $BUILD shared read-write
+# at the same path, so CMD's outputs there are visible here
 # afterwards), creates vcan0 and runs CMD in the caller's current directory with the caller's
 # environment. The console goes to stdout and to $BUILD/vm/console.log; the guest prints
 # GUSTCUE-VM-EXIT=<status>, which becomes this script's exit status. Exit 125: the VM itself failed.
@@ -28,11 +29,18 @@ case $BUILD in /*) b=$BUILD ;; *) b=$CWD/$BUILD ;; esac
 case $b$CWD in
     *[[:space:]]* | *[\'\"\\,]*) die "paths with blanks, quotes, backslashes or commas are not supported: $b $CWD" ;;
 esac
-# The guest has fresh tmpfs or pseudo file systems there; only $BUILD is shared into them.
-for d in /tmp /run /var/tmp /proc /sys /dev; do
+# The guest has fresh tmpfs over /tmp, /run and /var/tmp: a tree there (a CI clone in /tmp) is shared
+# into the guest on its own, read-only, at the same path ($BUILD is shared read-write over it). Under
+# the pseudo file systems nothing can be shared.
+SRC_SHARE=
+for d in /proc /sys /dev; do
     case $CWD/ in
-        "$b"/*) ;;
-        "$d"/*) die "cannot run from $CWD: $d is a fresh tmpfs/pseudo fs inside the VM" ;;
+        "$d"/*) die "cannot run from $CWD: $d is a pseudo file system inside the VM" ;;
+    esac
+done
+for d in /tmp /run /var/tmp; do
+    case $CWD/ in
+        "$d"/*) SRC_SHARE=$CWD ;;
     esac
 done
 mkdir -p "$BUILD/vm" || die "cannot create $BUILD/vm"
@@ -177,8 +185,12 @@ mount -t sysfs sysfs /sys
 mount -t devtmpfs devtmpfs /dev
 fail() { echo "GUSTCUE-VM-ERROR: $*"; sync; poweroff -f; sleep 5; exit 1; }
 BUILD_DIR=
+SRC_DIR=
 for w in $(cat /proc/cmdline); do
-    case $w in gustcue_build=*) BUILD_DIR=${w#gustcue_build=} ;; esac
+    case $w in
+        gustcue_build=*) BUILD_DIR=${w#gustcue_build=} ;;
+        gustcue_src=*) SRC_DIR=${w#gustcue_src=} ;;
+    esac
 done
 [ -n "$BUILD_DIR" ] || fail "no gustcue_build= on the kernel command line"
 while read -r m; do
@@ -195,6 +207,11 @@ mount -t devtmpfs devtmpfs $H/dev || fail "devtmpfs"
 mkdir -p $H/dev/pts $H/dev/shm
 mount -t devpts devpts $H/dev/pts
 mount -t tmpfs -o mode=1777 tmpfs $H/dev/shm
+if [ -n "$SRC_DIR" ]; then # the tree lives under a directory the guest has a fresh tmpfs on
+    mkdir -p "$H$SRC_DIR" || fail "mkdir $SRC_DIR"
+    mount -t 9p -o trans=virtio,version=9p2000.L,msize=262144,cache=loose,ro gcsrc "$H$SRC_DIR" ||
+        fail "mount $SRC_DIR (9p, read-only)"
+fi
 mkdir -p "$H$BUILD_DIR" 2>/dev/null
 mount -t 9p -o trans=virtio,version=9p2000.L,msize=262144 gcbuild "$H$BUILD_DIR" || fail "mount $BUILD_DIR (9p, read-write)"
 RUN=$BUILD_DIR/vm/run
@@ -206,6 +223,7 @@ sync
 echo  # the marker starts a line even when CMD's output did not end with one
 echo "GUSTCUE-VM-EXIT=$rc"
 umount "$H$BUILD_DIR" 2>/dev/null
+[ -n "$SRC_DIR" ] && umount "$H$SRC_DIR" 2>/dev/null
 sync
 poweroff -f
 sleep 5
@@ -281,9 +299,10 @@ t0=$(date +%s)
         timeout -k 10 "$TIMEOUT" qemu-system-x86_64 -accel tcg -cpu max -smp "$SMP" -m "$MEM" \
         -nographic -no-reboot -nic none -pidfile "$PIDF" \
         -kernel "$KDIR/boot/vmlinuz-$KVER" -initrd "$INITRD" \
-        -append "console=ttyS0 quiet panic=-1 gustcue_build=$BUILD_ABS" \
+        -append "console=ttyS0 quiet panic=-1 gustcue_build=$BUILD_ABS${SRC_SHARE:+ gustcue_src=$SRC_SHARE}" \
         -virtfs local,path=/,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap \
         -virtfs "local,path=$BUILD_ABS,mount_tag=gcbuild,security_model=none,multidevs=remap" \
+        ${SRC_SHARE:+-virtfs "local,path=$SRC_SHARE,mount_tag=gcsrc,security_model=none,readonly=on,multidevs=remap"} \
         </dev/null 2>&1 || rc=$?
     echo "$rc" >"$RCF"
 } | tee "$LOG" | sed -u "s/${ESC}c//g; s/${ESC}\[[0-9;?]*[A-Za-z]//g" &
