@@ -624,6 +624,18 @@ def check_no_active(R, rep, t0, t1, state_end, bits_end, text):
 
 
 # ---- the scenarios ------------------------------------------------------------------------------------------------
+def check_run(R, rep, allowed=()):
+    """What every scenario's run must show besides its own story: the host CSV legs, verify (with only
+    the injected fault's own violations allowed), the SYNC timing, the canopen replay, the bus targets
+    and destroy."""
+    check_legs_csv(R, rep)
+    run_verify(R, rep, allowed=allowed)
+    check_bus_timing(R, rep)
+    run_canopen_replay(R, rep)
+    check_bus_targets(R, rep)
+    check_destroy(R, rep)
+
+
 def sc_nominal(R, rep):
     check_host(R, rep)
     p0, p1 = [float(x) for x in R.env["pause_s"].split()]
@@ -713,12 +725,7 @@ def sc_watchdog(R, rep):
               "%s: parked at <= %g m/s in %.2f s for %.3f m" % (R.name, R.ramp, d_parked - d_start, dist),
               "; ".join(fast[:3]))
     check_recovery(R, rep, t_reset, "RESET after the watchdog park")
-    check_legs_csv(R, rep)
-    run_verify(R, rep)
-    check_bus_timing(R, rep)
-    run_canopen_replay(R, rep)
-    check_bus_targets(R, rep)
-    check_destroy(R, rep)
+    check_run(R, rep)
 
 
 def sc_heartbeat(R, rep):
@@ -738,12 +745,7 @@ def sc_heartbeat(R, rep):
                         R.hb_timeout, lower_s=R.hb_timeout, t_end=r1)
     check_no_active(R, rep, r1, r2, FAULT, F_COMM | leg_bit(leg), "RESET while node %d is silent" % node)
     check_recovery(R, rep, r2, "heartbeat back, RESET")
-    check_legs_csv(R, rep)
-    run_verify(R, rep, allowed=[r"node %d: heartbeat lost" % node])
-    check_bus_timing(R, rep)
-    run_canopen_replay(R, rep)
-    check_bus_targets(R, rep)
-    check_destroy(R, rep)
+    check_run(R, rep, allowed=[r"node %d: heartbeat lost" % node])
 
 
 def sc_emcy(R, rep):
@@ -760,12 +762,7 @@ def sc_emcy(R, rep):
     check_fault_episode(R, rep, ev[0], "node %d's EMCY 0x2300" % node, F_DRIVE | leg_bit(leg), 2 * R.P, t_end=r1)
     check_no_active(R, rep, r1, r2, FAULT, F_DRIVE | leg_bit(leg), "RESET while node %d's EMCY stands" % node)
     check_recovery(R, rep, r2, "EMCY 0x0000, RESET")
-    check_legs_csv(R, rep)
-    run_verify(R, rep, allowed=[r"node %d: EMCY 0x2300" % node])
-    check_bus_timing(R, rep)
-    run_canopen_replay(R, rep)
-    check_bus_targets(R, rep)
-    check_destroy(R, rep)
+    check_run(R, rep, allowed=[r"node %d: EMCY 0x2300" % node])
 
 
 def sc_fault(R, rep):
@@ -791,12 +788,7 @@ def sc_fault(R, rep):
               "%s: node %d's fault is reset (controlword bit 7) only after the host's RESET" % (R.name, node),
               "first fault reset %.3f s %s the RESET" % (abs(fr[0] - t_r), "before" if fr[0] < t_r else "after") if fr else "no fault reset sent")
     check_recovery(R, rep, r1, "RESET after the drive fault", held=(leg,))
-    check_legs_csv(R, rep)
-    run_verify(R, rep, allowed=[r"node %d: EMCY 0x2300" % node])
-    check_bus_timing(R, rep)
-    run_canopen_replay(R, rep)
-    check_bus_targets(R, rep)
-    check_destroy(R, rep)
+    check_run(R, rep, allowed=[r"node %d: EMCY 0x2300" % node])
 
 
 def sc_busoff(R, rep):
@@ -815,12 +807,7 @@ def sc_busoff(R, rep):
               "%s: after the RESET the bus restarts: NMT reset communication, six boot-ups, NMT start" % R.name,
               "reset comm %s, start %s, boot-ups from %s" % (rs[:1], st[:1], boots))
     check_recovery(R, rep, r1, "RESET after the bus-off")
-    check_legs_csv(R, rep)
-    run_verify(R, rep)
-    check_bus_timing(R, rep)
-    run_canopen_replay(R, rep)
-    check_bus_targets(R, rep)
-    check_destroy(R, rep)
+    check_run(R, rep)
 
 
 SCENARIOS = {"nominal": sc_nominal, "watchdog": sc_watchdog, "heartbeat": sc_heartbeat, "emcy": sc_emcy,
