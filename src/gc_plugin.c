@@ -193,19 +193,17 @@ static uint32_t connect_timeout_legs(const gustcue_plugin *p)
 static uint32_t can_fault_legs(const gustcue_plugin *p)
 {
     const gc_canbus_status *st = &p->cst;
-    uint32_t legs = st->drive_faults | connect_timeout_legs(p);
-    if (st->phase == GC_CANBUS_ERROR)
-        legs = ALL_LEGS;
     const uint32_t state = p->sup.state;
     if (state == GUSTCUE_STATE_FAULT || state == GUSTCUE_STATE_PARKED)
         return 0u; /* a RESET always tries again: what still holds then parks at once from CONNECTING */
+    if (st->phase == GC_CANBUS_ERROR)
+        return ALL_LEGS;
+    uint32_t legs = st->drive_faults | connect_timeout_legs(p);
     if (state == GUSTCUE_STATE_CONNECTING && p->connecting_s < CAN_FAULT_RESET_S) {
-        /* the enable sequence is resetting the drives' own faults */
-        const uint32_t own = st->fault_statusword | st->fault_emcy;
-        legs = (st->drive_faults & ~own) | (st->fault_heartbeat | st->fault_nmt | st->fault_tpdo | st->fault_following |
-                                            st->fault_busoff);
-        if (st->phase == GC_CANBUS_ERROR)
-            legs = ALL_LEGS;
+        /* the enable sequence is resetting the drives' own faults: those alone do not count yet */
+        const uint32_t other = st->fault_heartbeat | st->fault_nmt | st->fault_tpdo | st->fault_following |
+                               st->fault_busoff;
+        legs &= ~((st->fault_statusword | st->fault_emcy) & ~other);
     }
     return legs & ALL_LEGS;
 }
