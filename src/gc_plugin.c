@@ -79,7 +79,7 @@ struct gustcue_plugin {
     gc_canbus_status cst;     /* the last cycle's status */
     gc_supervisor sup;
     gc_supervisor_out sout;   /* the last step's decisions */
-    double park_legs_m[GC_LEGS], neutral_legs_m[GC_LEGS];
+    double neutral_legs_m[GC_LEGS]; /* the legs at the neutral pose, m */
     uint64_t can_now_us;      /* time of the next CAN cycle, us */
     uint64_t thread_base_us;  /* thread mode: can_now_us when the thread started */
     double silence_s;         /* frame mode: host silence the supervisor sees, s */
@@ -208,15 +208,6 @@ static uint32_t can_fault_legs(const gustcue_plugin *p)
     return legs & ALL_LEGS;
 }
 
-static int init_limiter_at(gustcue_plugin *p, const double legs_m[GC_LEGS])
-{
-    double L0_m[GC_LEGS];
-    const double lo_m = p->conf.legs.leg_min_m + 2e-6, hi_m = p->conf.legs.leg_max_m - 2e-6;
-    for (int i = 0; i < GC_LEGS; i++)
-        L0_m[i] = fmin(hi_m, fmax(lo_m, legs_m[i])); /* a drive outside the stroke is brought inside */
-    return gc_limiter_init(&p->limiter, &p->conf.legs, p->step_s, L0_m, NULL, 0);
-}
-
 static uint32_t limit_legs(gustcue_plugin *p, const double Ld_m[GC_LEGS], const gc_pose *desired);
 static uint32_t limit_step(gustcue_plugin *p);
 
@@ -313,14 +304,15 @@ static int can_create(gustcue_plugin *p, char *err, size_t err_len)
         return gc_errf(err, err_len, "[can] %s", sub), -1;
     gc_supervisor_params sp = {1, {0}, {0}, cc->ramp_speed_mps, cc->watchdog_s, CAN_SETTLE_M};
     for (int i = 0; i < GC_LEGS; i++) {
-        p->park_legs_m[i] = sp.park_legs_m[i] = cc->park_leg_m;
+        sp.park_legs_m[i] = cc->park_leg_m;
         sp.neutral_legs_m[i] = p->neutral_legs_m[i];
     }
     gc_supervisor_init(&p->sup, &sp);
     p->sout.state = p->sup.state;
-    if (init_limiter_at(p, p->park_legs_m) != 0)
-        return gc_errf(err, err_len, "[can] park_leg_m: the limiter refused it"), -1;
-    (void)limit_legs(p, p->park_legs_m, NULL);
+    /* until the drives report where they are, the legs are said to be at the park pose */
+    if (gc_limiter_init(&p->limiter, &p->conf.legs, p->step_s, sp.park_legs_m, sub, sizeof sub) != 0)
+        return gc_errf(err, err_len, "[can] park_leg_m: %s", sub), -1;
+    (void)limit_legs(p, sp.park_legs_m, NULL);
     p->out.state = p->sup.state;
     p->with_can = 1;
 
