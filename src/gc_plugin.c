@@ -378,7 +378,7 @@ static void can_park_and_disable(gustcue_plugin *p, int sleep)
 /* After the park: NMT pre-operational to every drive (no more PDOs expected), then the transport closed. */
 static void can_close(gustcue_plugin *p)
 {
-    if (p->tp && p->bus.phase == GC_CANBUS_RUNNING) {
+    if (p->with_can && p->bus.phase == GC_CANBUS_RUNNING) {
         gc_can_frame f;
         if (gc_co_nmt(&f, GC_CO_NMT_PREOP, 0) == 0)
             (void)gc_can_send(p->tp, &f);
@@ -459,11 +459,10 @@ void gc_plugin_destroy(gustcue_plugin *p)
         wait_parked_by_thread(p);
     if (p && p->threaded)
         gc_rtloop_stop(&p->loop);
-    if (p && p->with_can) {
-        if (!p->threaded || !atomic_load(&p->parked_done))
-            can_park_and_disable(p, !p->hooks.no_sleep); /* the thread is stopped: this thread is the bus's now */
-        can_close(p);
-    }
+    if (p && p->with_can && (!p->threaded || !atomic_load(&p->parked_done)))
+        can_park_and_disable(p, !p->hooks.no_sleep); /* the thread is stopped: this thread is the bus's now */
+    if (p)
+        can_close(p); /* also the socket of a create() that failed after opening it */
     if (p) {
         gc_turb_destroy(p->turb);
         gc_flight_destroy(p->block2);
