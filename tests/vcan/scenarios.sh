@@ -23,7 +23,7 @@
 #              error stands, node 3's EMCY 0x0000 (error reset: what a drive sends when the error is
 #              gone, sent here with cansend) at T = 8.5, RESET at 9.5; 13 s.
 #   fault      node 4 faults (statusword fault, EMCY 0x2300) at T = 3.5, RESET at 7.5 (the enable
-#              sequence resets the drive's fault); 11.5 s.
+#              sequence resets the drive's fault); 13 s (the re-engage needs 2 s and more under load).
 #   busoff     a bus-off error frame (CAN_ERR_FLAG | CAN_ERR_BUSOFF, sent with cansend: vcan delivers
 #              it to the sockets that subscribe to error frames) at T = 3.5, RESET at 7.5 (the bus
 #              restarts: NMT reset communication, boot-up, SDO, start); 12 s.
@@ -110,7 +110,7 @@ sc_fault() {
     vc_env fault_node 4
     vc_env reset_s 7.5
     vc_record || return 1
-    vc_host --rate "$R" --duration 11.5 --input 'sine:fz:1.5:3+reset:7.5'
+    vc_host --rate "$R" --duration 13 --input 'sine:fz:1.5:3+reset:7.5'
     vc_at "$FT" && vc_drive "fault 4:0x2300"
     vc_host_wait
     vc_end

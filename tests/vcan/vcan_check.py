@@ -57,7 +57,7 @@ def fnames(bits):
 # Under TCG (see the docstring): the SYNC interval tolerance as a fraction of the period, and the time
 # a fault reaction may take beyond its configured bound, s.
 VM_SYNC_TOL = 0.5
-VM_SYNC_SHARE = 0.99
+VM_SYNC_SHARE = 0.95  # 99.6-100 % measured on an idle machine; other load on the host costs TCG a few %
 VM_SYNC_MAX = 5.0
 VM_SLACK_S = 0.2
 # A ramp leg within this of its target has arrived (the plugin's CAN_SETTLE_M), m.
@@ -280,10 +280,12 @@ def run_verify(R, rep, legs=False, allowed=()):
         # TCG: the SYNC intervals (checked by check_bus_timing instead), and the heartbeat gaps of
         # the python drives while they are busy (they send heartbeats only between bursts of frames:
         # [can] heartbeat_timeout_ms is raised in the VM for the same reason) mean nothing there
-        # the RPDO1s of a cycle may come late after their SYNC there, but still within the period
+        # the RPDO1s of a cycle may come late after their SYNC there (a vCPU descheduled between the
+        # SYNC and the RPDO1s of one cycle): what is checked there is their order, one RPDO1 per node
+        # between a SYNC and the next, within the same gross bound as the SYNC intervals
         cmd += ["--sync-tolerance-us", "%.0f" % (VM_SYNC_MAX * R.P * 1e6),
                 "--heartbeat-timeout-ms", "%.0f" % (R.hb_timeout * 1e3),
-                "--rpdo-window-us", "%.0f" % (R.P * 1e6)]
+                "--rpdo-window-us", "%.0f" % (VM_SYNC_MAX * R.P * 1e6)]
     if legs:
         # frame k's CAN cycle sends the (k+1)-th SYNC and the RPDO1s of frame k's legs: from frame 0 on
         cmd += ["--legs", os.path.join(R.dir, "host.csv"), "--legs-start", "1"]
