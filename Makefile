@@ -34,13 +34,15 @@ FFTW_LIBS     := -lfftw3f_threads $(shell $(PKG_CONFIG) --libs fftw3f 2>/dev/nul
 CMOCKA_CFLAGS := $(shell $(PKG_CONFIG) --cflags cmocka 2>/dev/null)
 CMOCKA_LIBS   := $(shell $(PKG_CONFIG) --libs cmocka 2>/dev/null || echo -lcmocka)
 
-LIB_SRC   := $(sort $(wildcard src/*.c))
+# The library's blocks, one folder each (README, Layout); the plugin links them all, the host only block 1's.
+BLOCKS    := util motion turb flight drives core
+LIB_SRC   := $(sort $(foreach b,$(BLOCKS),$(wildcard src/$(b)/*.c))) src/gustcue.c
 LIB_OBJ   := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
 SUNDIALS_LIBS := -lsundials_cvode -lsundials_sunlinsoldense -lsundials_sunmatrixdense -lsundials_nvecserial
 LIB_LIBS  := $(INIH_LIBS) $(FFTW_LIBS) $(SUNDIALS_LIBS) -lm -pthread
 HOST_SRC  := $(sort $(wildcard host/*.c))
-TEST_SRC  := $(sort $(wildcard tests/test_*.c))
-TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
+TEST_SRC  := $(sort $(wildcard tests/unit/test_*.c))
+TEST_BIN  := $(TEST_SRC:tests/unit/%.c=$(BUILD)/tests/%)
 BENCH_SRC := $(sort $(wildcard bench/bench_*.c))
 BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 
@@ -50,9 +52,12 @@ HOST   := $(BUILD)/gustcue-host
 .PHONY: all check check-asan bench demo install uninstall clean deps check-vcan-smoke check-vcan
 all: $(PLUGIN) $(HOST)
 
-$(BUILD)/obj/%.o: src/%.c $(wildcard src/*.h) include/gustcue/gustcue.h
+# -MMD: each object (and each program below) depends on exactly the headers it includes (build/**/*.d).
+DEPFLAGS := -MMD -MP
+
+$(BUILD)/obj/%.o: src/%.c
 	@mkdir -p $(@D)
-	$(CC) $(GC_CPPFLAGS) $(INIH_CFLAGS) $(FFTW_CFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) -pthread -c -o $@ $<
+	$(CC) $(DEPFLAGS) $(GC_CPPFLAGS) $(INIH_CFLAGS) $(FFTW_CFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) -pthread -c -o $@ $<
 
 # The plugin: no SONAME (it is dlopen()ed, not linked against); only gustcue_plugin_api is exported.
 # -z nodelete: it stays mapped after dlclose, so FFTW's process-wide planner state (which a cleanup
@@ -62,28 +67,30 @@ $(PLUGIN): $(LIB_OBJ) src/gustcue.map
 	    -o $@ $(LIB_OBJ) $(LIB_LIBS)
 
 # The host links block 1 (the flight model) statically; the plugin itself is still only dlopen()ed.
-HOST_LIB_OBJ := $(BUILD)/obj/gc_flight.o $(BUILD)/obj/gc_aircraft.o $(BUILD)/obj/gc_ini.o $(BUILD)/obj/gc_math.o \
-                $(BUILD)/obj/gc_err.o
-$(HOST): $(HOST_SRC) $(wildcard host/*.h) include/gustcue/gustcue.h $(HOST_LIB_OBJ)
+HOST_LIB_OBJ := $(filter $(BUILD)/obj/flight/% $(BUILD)/obj/util/%,$(LIB_OBJ))
+HOST_OBJ     := $(HOST_SRC:host/%.c=$(BUILD)/host/%.o)
+$(BUILD)/host/%.o: host/%.c
 	@mkdir -p $(@D)
-	$(CC) $(GC_CPPFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) -o $@ $(HOST_SRC) \
-	    $(HOST_LIB_OBJ) $(INIH_LIBS) $(SUNDIALS_LIBS) -ldl -lm
+	$(CC) $(DEPFLAGS) $(GC_CPPFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) -c -o $@ $<
+$(HOST): $(HOST_OBJ) $(HOST_LIB_OBJ)
+	$(CC) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) -o $@ $(HOST_OBJ) $(HOST_LIB_OBJ) $(INIH_LIBS) \
+	    $(SUNDIALS_LIBS) -ldl -lm
 
 # Unit tests link the library objects statically, so internal modules can be tested directly.
-$(BUILD)/tests/%: tests/%.c $(LIB_OBJ) $(wildcard tests/*.h)
+$(BUILD)/tests/%: tests/unit/%.c $(LIB_OBJ)
 	@mkdir -p $(@D)
-	$(CC) $(GC_CPPFLAGS) $(CMOCKA_CFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) \
+	$(CC) $(DEPFLAGS) -MF $@.d $(GC_CPPFLAGS) -Itests $(CMOCKA_CFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) \
 	    -o $@ $< $(LIB_OBJ) $(CMOCKA_LIBS) $(LIB_LIBS) -ldl
 
 # bench_frame loads the plugin through the ABI; the others link the library objects directly. All share
 # bench/bench_util.h; bench_can runs the fake drives of tests/gc_fakedrives.h.
-$(BUILD)/bench/bench_frame: bench/bench_frame.c include/gustcue/gustcue.h $(wildcard bench/*.h)
+$(BUILD)/bench/bench_frame: bench/bench_frame.c
 	@mkdir -p $(@D)
-	$(CC) $(GC_CPPFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) -o $@ $< -ldl -lm
+	$(CC) $(DEPFLAGS) -MF $@.d $(GC_CPPFLAGS) -Itests $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) -o $@ $< -ldl -lm
 
-$(BUILD)/bench/%: bench/%.c $(LIB_OBJ) tests/gc_fakedrives.h $(wildcard bench/*.h)
+$(BUILD)/bench/%: bench/%.c $(LIB_OBJ)
 	@mkdir -p $(@D)
-	$(CC) $(GC_CPPFLAGS) $(FFTW_CFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) -o $@ $< \
+	$(CC) $(DEPFLAGS) -MF $@.d $(GC_CPPFLAGS) -Itests $(FFTW_CFLAGS) $(CPPFLAGS) $(GC_CFLAGS) $(CFLAGS) $(GC_LDFLAGS) $(LDFLAGS) -o $@ $< \
 	    $(LIB_OBJ) $(LIB_LIBS) -ldl
 
 check: $(PLUGIN) $(HOST) $(TEST_BIN)
@@ -93,7 +100,7 @@ check-asan:
 	$(MAKE) BUILD=build/asan SAN=1 check
 
 # vcan smoke test: natively when this kernel can create a vcan interface, else inside a QEMU VM with
-# Debian's kernel (tests/vm/run-in-vm.sh; first run downloads ~70 MB, see there).
+# Debian's kernel (tests/integration/vm/run-in-vm.sh; first run downloads ~70 MB, see there).
 check-vcan-smoke:
 	@if ip link add dev vcan-probe type vcan 2>/dev/null; then \
 	    ip link delete dev vcan-probe; \
@@ -101,18 +108,18 @@ check-vcan-smoke:
 	    made=; \
 	    if ! ip link show dev vcan0 >/dev/null 2>&1; then ip link add dev vcan0 type vcan && made=1; fi; \
 	    ip link set vcan0 up; \
-	    sh tests/vm/vcan-smoke.sh; rc=$$?; \
+	    sh tests/integration/vm/vcan-smoke.sh; rc=$$?; \
 	    if [ -n "$$made" ]; then ip link delete dev vcan0; fi; \
 	    exit $$rc; \
 	else \
 	    echo "check-vcan-smoke: no native vcan here (ip link add ... type vcan failed): running it in a VM"; \
-	    BUILD=$(BUILD) sh tests/vm/run-in-vm.sh sh tests/vm/vcan-smoke.sh; \
+	    BUILD=$(BUILD) sh tests/integration/vm/run-in-vm.sh sh tests/integration/vm/vcan-smoke.sh; \
 	fi
 
 # The vcan integration tests alone (make check runs them too): natively when this kernel can make a
-# vcan interface, else in the VM; see tests/test_vcan.sh.
+# vcan interface, else in the VM; see tests/integration/test_vcan.sh.
 check-vcan: $(PLUGIN) $(HOST)
-	@BUILD=$(BUILD) PYTHON=$(PYTHON) sh tests/test_vcan.sh
+	@BUILD=$(BUILD) PYTHON=$(PYTHON) sh tests/integration/test_vcan.sh
 
 bench: $(PLUGIN) $(BENCH_BIN)
 	@$(BUILD)/bench/bench_frame $(PLUGIN) plugin.conf
@@ -145,6 +152,8 @@ uninstall:
 
 deps:
 	sh tools/install-deps
+
+-include $(LIB_OBJ:.o=.d) $(HOST_OBJ:.o=.d) $(addsuffix .d,$(TEST_BIN) $(BENCH_BIN))
 
 clean:
 	rm -rf build

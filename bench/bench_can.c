@@ -59,11 +59,11 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "gc_canbus.h"
-#include "gc_plugin.h"
+#include "drives/gc_canbus.h"
+#include "core/gc_plugin.h"
 #include "gustcue/gustcue.h"
 
-#include "../tests/gc_fakedrives.h"
+#include "gc_fakedrives.h"
 
 #define BENCH_UTIL_HEAP
 #include "bench_util.h"

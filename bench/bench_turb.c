@@ -12,9 +12,9 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "gc_flythrough.h"
-#include "gc_turbbox.h"
-#include "gc_vk.h"
+#include "turb/gc_flythrough.h"
+#include "turb/gc_turbbox.h"
+#include "turb/gc_vk.h"
 
 static double now_s(void)
 {

@@ -12,7 +12,7 @@
 #include <stdint.h>
 #include <stdio.h>
 
-#include "gc_flight.h"
+#include "flight/gc_flight.h"
 #include "gustcue/gustcue.h"
 
 /* Exit statuses. */

@@ -1,6 +1,6 @@
 /* The --input SPEC: level flight plus scripted terms, the host's own Dryden turbulence and the replay
  * reader. Everything is parsed and loaded before the run; host_input_frame() allocates nothing. */
-#include "gc_err.h"
+#include "util/gc_err.h"
 #include "host.h"
 
 #include <ctype.h>

@@ -1,7 +1,7 @@
 /* --aircraft: the host's own block 1 (the paper's Fig. 4), the nonlinear flight equations of
  * src/gc_flight.c trimmed at the aircraft file's condition, and the --scenario inputs that fly it.
  * Everything is allocated at create; host_model_frame() allocates nothing. */
-#include "gc_err.h"
+#include "util/gc_err.h"
 #include "host.h"
 
 #include <math.h>

@@ -1,7 +1,7 @@
 /* The one exported symbol: the host ABI table (include/gustcue/gustcue.h). */
 #include "gustcue/gustcue.h"
 
-#include "gc_plugin.h"
+#include "core/gc_plugin.h"
 
 #ifndef GC_VERSION
 #define GC_VERSION "0.0.0"

@@ -1,6 +1,6 @@
 #!/bin/sh
 # can-venv.sh: makes (once) the venv $BUILD/can-venv with python-can and canopen from PyPI, for the CAN
-# tool tests (tests/test_can_tools.sh) and the vcan integration tests (tests/test_vcan.sh).
+# tool tests (tests/python/test_can_tools.sh) and the vcan integration tests (tests/integration/test_vcan.sh).
 #
 # Pins python-can 4.6.1 and canopen 2.4.1 (the newest releases when the pins do not install). Nothing
 # is installed when the venv already imports both. Prints "# ..." notes, then one last line: on

@@ -33,9 +33,9 @@
 #include <stdint.h>
 #include <string.h>
 
-#include "gc_can.h"
-#include "gc_canopen.h"
-#include "gc_cia402.h"
+#include "drives/gc_can.h"
+#include "drives/gc_canopen.h"
+#include "drives/gc_cia402.h"
 
 #define GC_FAKEDRIVES_N 6      /* drives */
 #define GC_FAKEDRIVES_OD 24    /* object dictionary entries per drive */

@@ -1,6 +1,6 @@
 #!/bin/sh
 # Runs every test program given on the command line (cmocka binaries, with TAP output) and every
-# tests/test_*.sh script (which print TAP "ok N - name" / "not ok N - name" lines), then prints one
+# tests/*/test_*.sh script (which print TAP "ok N - name" / "not ok N - name" lines), then prints one
 # closing line "N passed, N failed". Exits non-zero when anything failed or a program crashed.
 # Environment: BUILD (the build tree, default build), PYTHON.
 set -u
@@ -34,7 +34,7 @@ run_one() {
 for t in "$@"; do
     run_one "$(basename "$t")" "$t"
 done
-for s in tests/test_*.sh; do
+for s in tests/*/test_*.sh; do
     [ -e "$s" ] || continue
     run_one "$(basename "$s")" sh "$s"
 done

@@ -2,7 +2,7 @@
 """canopen_check: checks gustcue's CAN traffic with an independent CANopen implementation, the
 `canopen` package (PyPI, MIT), without vcan (python-can's in-process 'virtual' bus).
 
-Run it with the venv's python (python-can and canopen; tests/test_can_tools.sh makes the venv):
+Run it with the venv's python (python-can and canopen; tests/python/test_can_tools.sh makes the venv):
 
   build/can-venv/bin/python tools/canopen_check.py replay TRACE [--nodes 1..6] [--require-agreement]
       The master's frames of a recorded trace (NMT, SYNC, RPDO1 0x200+id, SDO requests 0x600+id) are
@@ -23,7 +23,7 @@ Run it with the venv's python (python-can and canopen; tests/test_can_tools.sh m
       each node to operation enabled with canopen's CiA 402 state machine, moves the targets and
       checks the position actual in TPDO1. --with-drives starts tools/gustcue_drives.py's drives in
       this process on a virtual bus; otherwise the drives must be on --interface/--channel (e.g.
-      socketcan vcan0 inside tests/vm/run-in-vm.sh).
+      socketcan vcan0 inside tests/integration/vm/run-in-vm.sh).
 
 Output: one line per check, "PASS: ..." or "FAIL: ...", then "canopen_check: PASS" (exit 0) or
 "canopen_check: FAIL, N problems" (exit 1); exit 2: usage error or missing package.
@@ -43,7 +43,7 @@ try:
     from canopen import objectdictionary as cod
 except ImportError as exc:  # pragma: no cover
     sys.stderr.write("canopen_check: %s; run with the venv's python (build/can-venv/bin/python), which has "
-                     "python-can and canopen (tests/test_can_tools.sh makes it)\n" % exc)
+                     "python-can and canopen (tests/python/test_can_tools.sh makes it)\n" % exc)
     sys.exit(2)
 
 SW_MASKS = [("NOT READY TO SWITCH ON", 0x4F, 0x00), ("SWITCH ON DISABLED", 0x4F, 0x40),

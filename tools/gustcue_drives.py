@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """gustcue_drives: six emulated CANopen CiA 402 drives in cyclic synchronous position (CSP) mode.
 
-Run it with the venv's python (python-can from PyPI; see tests/test_can_tools.sh, which makes the venv):
+Run it with the venv's python (python-can from PyPI; see tests/python/test_can_tools.sh, which makes the venv):
 
     build/can-venv/bin/python tools/gustcue_drives.py --interface socketcan --channel vcan0
 
@@ -1257,7 +1257,7 @@ def main(argv=None):
         p.error(str(exc))
     if can is None:
         sys.exit("gustcue_drives: python-can is not importable; run with the venv's python "
-                 "(build/can-venv/bin/python, made by tests/test_can_tools.sh)")
+                 "(build/can-venv/bin/python, made by tests/python/test_can_tools.sh)")
     kw = {}
     if args.bitrate:
         kw["bitrate"] = args.bitrate

@@ -1,0 +1,691 @@
+#include "core/gc_conf.h"
+
+#include <errno.h>
+#include <ini.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+
+#include "util/gc_err.h"
+#include "util/gc_ini.h"
+
+#define MAXV 18 /* most numbers one key takes */
+
+typedef enum { K_NUM, K_INT, K_BOOL, K_ENUM, K_STR } key_kind; /* K_INT: numbers that must be whole */
+
+/* One key of plugin.conf. Numbers: exactly `count` of them, each in [lo, hi] (lo excluded when
+ * lo_open). HP keys (what != NULL and count 2 or 3 "wn zeta [wb]") get their own check. */
+typedef struct key_def {
+    const char *section, *name;
+    key_kind kind;
+    int count;
+    double lo, hi;
+    int lo_open;
+    const char *what;     /* what the numbers are, for messages; or the enum choices "a|b|c" */
+    int required;
+    double def[6];        /* default for keys with count <= 6 that are not required */
+} key_def;
+
+enum {
+    K_RATE, K_THREAD, K_RTPRIO, K_SOURCE,
+    K_INTENSITY, K_SIGMA, K_LSCALE, K_GRID, K_SPACING, K_SEED, K_PATCHY, K_KURT, K_PATCHLEN, K_SPAN, K_TAIL,
+    K_CACHE, K_BACKGROUND, K_TTHREADS, K_AUG_INPUT, K_AUG_AIRCRAFT,
+    K_AUG_EN, K_AUG_MODEL, K_AUG_GAIN, K_AUG_POLE, K_AUG_SCALE, K_AUG_HPZ,
+    K_SX, K_SY, K_SZ, K_SP, K_SQ, K_SR, K_HPX, K_HPY, K_HPZ, K_HPP, K_HPQ, K_HPR, K_TILT_LP, K_TILT_RATE,
+    K_BASE, K_TOP, K_NEUTRAL, K_LMIN, K_LMAX, K_LSPEED, K_LACC, K_PILOT,
+    K_CAN_EN, K_CAN_IF, K_CAN_NODES, K_CAN_BITRATE, K_CAN_CPM, K_CAN_OFFSET, K_CAN_SYNC, K_CAN_HBP, K_CAN_HBT,
+    K_CAN_SDOT, K_CAN_BOOTT, K_CAN_RETRIES, K_CAN_FOLLOW, K_CAN_TPDO_MISS, K_CAN_PARK, K_CAN_RAMP, K_CAN_WD,
+    K_CAN_PARKT, K_CAN_DLIM,
+    K_COUNT
+};
+
+#define HP3 "wn (rad/s), zeta (-), wb (rad/s; 0 = second order)"
+#define HP2 "wn (rad/s), zeta (-)"
+static const key_def KEYS[K_COUNT] = {
+    [K_RATE] = {"motion", "rate_hz", K_NUM, 1, 50, 5000, 0, "Hz", 0, {500}},
+    [K_THREAD] = {"motion", "thread", K_BOOL, 1, 0, 1, 0, "true|false", 0, {0}},
+    [K_RTPRIO] = {"motion", "rt_priority", K_INT, 1, 0, 99, 0, "-", 0, {80}},
+    [K_SOURCE] = {"turbulence", "source", K_ENUM, 1, 0, 2, 0, "off|host|plugin", 0, {1}},
+    [K_INTENSITY] = {"turbulence", "intensity", K_ENUM, 1, 0, 2, 0, "light|moderate|severe", 0, {1}},
+    [K_SIGMA] = {"turbulence", "sigma_mps", K_NUM, 1, 0, 50, 1, "m/s", 0, {0}},
+    [K_LSCALE] = {"turbulence", "length_scale_m", K_NUM, 1, 1, 1e5, 0, "m", 0, {762}},
+    [K_GRID] = {"turbulence", "grid", K_INT, 3, 4, 65536, 0, "Nx Ny Nz, even", 0, {8192, 32, 32}},
+    [K_SPACING] = {"turbulence", "spacing_m", K_NUM, 3, 0, 1000, 1, "dx dy dz, m", 0, {5, 5, 5}},
+    [K_SEED] = {"turbulence", "seed", K_INT, 1, 0, 9007199254740992.0, 0, "-", 0, {1}},
+    [K_PATCHY] = {"turbulence", "patchy", K_BOOL, 1, 0, 1, 0, "true|false", 0, {1}},
+    [K_KURT] = {"turbulence", "patchy_kurtosis", K_NUM, 1, 3.01, 9, 0, "-", 0, {6}},
+    [K_PATCHLEN] = {"turbulence", "patch_length_m", K_NUM, 1, 0, 1e7, 1, "m", 0, {0}},
+    [K_SPAN] = {"turbulence", "span_m", K_NUM, 1, 0, 200, 1, "m", 0, {59.6}},
+    [K_TAIL] = {"turbulence", "tail_arm_m", K_NUM, 1, 0, 200, 1, "m", 0, {31.0}},
+    [K_CACHE] = {"turbulence", "cache_dir", K_STR, 1, 0, 0, 0, "a directory, or none", 0, {0}},
+    [K_BACKGROUND] = {"turbulence", "background", K_BOOL, 1, 0, 1, 0, "true|false", 0, {1}},
+    [K_TTHREADS] = {"turbulence", "threads", K_INT, 1, 1, 16, 0, "-", 0, {2}},
+    [K_AUG_INPUT] = {"augmentation", "input", K_ENUM, 1, 0, 0, 0, "w", 0, {0}},
+    [K_AUG_AIRCRAFT] = {"augmentation", "aircraft", K_STR, 1, 0, 0, 0, "an aircraft data file", 0, {0}},
+    [K_AUG_EN] = {"augmentation", "enabled", K_BOOL, 1, 0, 1, 0, "true|false", 0, {1}},
+    [K_AUG_MODEL] = {"augmentation", "model", K_ENUM, 1, 0, 1, 0, "tf|full", 0, {0}},
+    [K_AUG_GAIN] = {"augmentation", "tf_gain", K_NUM, 1, -1000, 1000, 0, "1/s^3", 0, {65}},
+    [K_AUG_POLE] = {"augmentation", "tf_pole_radps", K_NUM, 1, 0, 1e9, 1, "rad/s", 0, {10}},
+    [K_AUG_SCALE] = {"augmentation", "scale", K_NUM, 1, 0, 2, 0, "-", 0, {0.5}},
+    [K_AUG_HPZ] = {"augmentation", "hp_z", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.2}},
+    [K_SX] = {"washout", "scale_x", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
+    [K_SY] = {"washout", "scale_y", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
+    [K_SZ] = {"washout", "scale_z", K_NUM, 1, 0, 2, 0, "-", 0, {0.5}},
+    [K_SP] = {"washout", "scale_p", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
+    [K_SQ] = {"washout", "scale_q", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
+    [K_SR] = {"washout", "scale_r", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
+    [K_HPX] = {"washout", "hp_x", K_NUM, 3, 0, 0, 0, HP3, 0, {0.8, 1.0, 0.0}},
+    [K_HPY] = {"washout", "hp_y", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.0}},
+    [K_HPZ] = {"washout", "hp_z", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.2}},
+    [K_HPP] = {"washout", "hp_p", K_NUM, 2, 0, 0, 0, HP2, 0, {1.0, 1.0}},
+    [K_HPQ] = {"washout", "hp_q", K_NUM, 2, 0, 0, 0, HP2, 0, {0.8, 1.0}},
+    [K_HPR] = {"washout", "hp_r", K_NUM, 2, 0, 0, 0, HP2, 0, {1.0, 1.0}},
+    [K_TILT_LP] = {"washout", "tilt_lp", K_NUM, 2, 0, 0, 0, HP2, 0, {2.0, 1.0}},
+    [K_TILT_RATE] = {"washout", "tilt_rate_limit_degps", K_NUM, 1, 0, 30, 1, "deg/s", 0, {3.0}},
+    [K_BASE] = {"platform", "base_joints_m", K_NUM, 18, -50, 50, 0, "x y z of six joints, m", 1, {0}},
+    [K_TOP] = {"platform", "top_joints_m", K_NUM, 18, -50, 50, 0, "x y z of six joints, m", 1, {0}},
+    [K_NEUTRAL] = {"platform", "neutral_height_m", K_NUM, 1, 0, 50, 1, "m", 1, {0}},
+    [K_LMIN] = {"platform", "leg_min_m", K_NUM, 1, 0, 50, 1, "m", 1, {0}},
+    [K_LMAX] = {"platform", "leg_max_m", K_NUM, 1, 0, 50, 1, "m", 1, {0}},
+    [K_LSPEED] = {"platform", "leg_speed_max_mps", K_NUM, 1, 0, 10, 1, "m/s", 1, {0}},
+    [K_LACC] = {"platform", "leg_accel_max_mps2", K_NUM, 1, 0, 500, 1, "m/s^2", 1, {0}},
+    [K_PILOT] = {"platform", "pilot_offset_m", K_NUM, 3, -10, 10, 0, "x y z in F_S, m", 1, {0}},
+    [K_CAN_EN] = {"can", "enabled", K_BOOL, 1, 0, 1, 0, "true|false", 0, {0}},
+    [K_CAN_IF] = {"can", "interface", K_STR, 1, 0, 0, 0, "a SocketCAN interface name", 0, {0}},
+    [K_CAN_NODES] = {"can", "node_ids", K_INT, 6, 1, 127, 0, "six node ids 1..127, leg 1 first", 0, {1, 2, 3, 4, 5, 6}},
+    [K_CAN_BITRATE] = {"can", "bitrate", K_INT, 1, 10000, 1000000, 0, "bit/s", 0, {1000000}},
+    [K_CAN_CPM] = {"can", "counts_per_m", K_NUM, 1, -1e9, 1e9, 0, "counts/m", 0, {1000000}},
+    [K_CAN_OFFSET] = {"can", "position_offset_m", K_NUM, 1, -50, 50, 0, "m", 0, {0}},
+    [K_CAN_SYNC] = {"can", "sync_period_us", K_INT, 1, 200, 20000, 0, "us", 0, {0}},
+    [K_CAN_HBP] = {"can", "heartbeat_producer_ms", K_INT, 1, 1, 65535, 0, "ms", 0, {100}},
+    [K_CAN_HBT] = {"can", "heartbeat_timeout_ms", K_INT, 1, 1, 65535, 0, "ms", 0, {250}},
+    [K_CAN_SDOT] = {"can", "sdo_timeout_ms", K_INT, 1, 1, 10000, 0, "ms", 0, {100}},
+    [K_CAN_BOOTT] = {"can", "boot_timeout_ms", K_INT, 1, 1, 60000, 0, "ms", 0, {2000}},
+    [K_CAN_RETRIES] = {"can", "startup_retries", K_INT, 1, 0, 10, 0, "-", 0, {1}},
+    [K_CAN_FOLLOW] = {"can", "following_error_max_m", K_NUM, 1, 0, 1, 1, "m", 0, {0.02}},
+    [K_CAN_TPDO_MISS] = {"can", "tpdo_miss_max", K_INT, 1, 1, 1000, 0, "cycles", 0, {10}},
+    [K_CAN_PARK] = {"can", "park_leg_m", K_NUM, 1, 0, 50, 1, "m", 0, {0}},
+    [K_CAN_RAMP] = {"can", "ramp_speed_mps", K_NUM, 1, 0, 10, 1, "m/s", 0, {0.1}},
+    [K_CAN_WD] = {"can", "watchdog_ms", K_INT, 1, 1, 10000, 0, "ms", 0, {250}},
+    [K_CAN_PARKT] = {"can", "park_timeout_s", K_NUM, 1, 0, 600, 1, "s", 0, {10}},
+    [K_CAN_DLIM] = {"can", "drive_limits", K_BOOL, 1, 0, 1, 0, "true|false", 0, {1}},
+};
+
+/* Parse state: raw values per key, with the line each key was given on. */
+typedef struct parse_state {
+    const char *path;
+    gc_ini_lines in;   /* the file, the line the reader returned last and whether it was indented */
+    int last_key;      /* key the handler saw last, or -1 */
+    double v[K_COUNT][MAXV];
+    int v_line[K_COUNT][MAXV]; /* the line each number was on */
+    char str[K_COUNT][256];    /* K_STR values */
+    int n[K_COUNT];
+    int key_line[K_COUNT]; /* 0 = not given */
+    char *err;
+    size_t err_len;
+    int failed;
+    int fail_line;     /* line of the error reported (0: none or no line) */
+} parse_state;
+
+static void fail(parse_state *s, int line, int key, const char *fmt, const char *detail)
+{
+    if (s->failed)
+        return; /* keep the first error */
+    s->failed = 1;
+    s->fail_line = line;
+    char msg[512];
+    snprintf(msg, sizeof msg, fmt, detail ? detail : "");
+    const char *sec = key >= 0 ? KEYS[key].section : NULL;
+    if (sec && line > 0)
+        gc_errf(s->err, s->err_len, "%s:%d: [%s] %s: %s", s->path, line, sec, KEYS[key].name, msg);
+    else if (sec)
+        gc_errf(s->err, s->err_len, "%s: [%s] %s: %s", s->path, sec, KEYS[key].name, msg);
+    else
+        gc_errf(s->err, s->err_len, "%s:%d: %s", s->path, line, msg);
+}
+
+static int section_known(const char *name)
+{
+    for (int k = 0; k < K_COUNT; k++)
+        if (strcmp(KEYS[k].section, name) == 0)
+            return 1;
+    return 0;
+}
+
+/* inih reader: counts lines, refuses lines longer than inih's buffer and checks [section] headers
+ * (they must start in column 1, since inih reads an indented line as a continuation, and name a
+ * known section, even one without keys). */
+static char *read_line(char *str, int num, void *stream)
+{
+    parse_state *s = stream;
+    if (!gc_ini_fgets(str, num, &s->in))
+        return NULL;
+    if (s->in.too_long) {
+        char d[32];
+        snprintf(d, sizeof d, "%d", num - 2);
+        fail(s, s->in.line, -1, "line is longer than %s characters; split a long list over indented lines", d);
+    }
+    char name[64];
+    const int header = gc_ini_header(str, name, sizeof name);
+    if (header < 0)
+        fail(s, s->in.line, -1, "a [section] header must start in column 1%s", "");
+    else if (header > 0 && !section_known(name))
+        fail(s, s->in.line, -1, "unknown section [%s] (known: motion turbulence augmentation washout platform can)",
+             name);
+    return str;
+}
+
+static int find_key(const char *section, const char *name, int *section_known)
+{
+    *section_known = 0;
+    for (int k = 0; k < K_COUNT; k++) {
+        if (strcmp(KEYS[k].section, section) != 0)
+            continue;
+        *section_known = 1;
+        if (strcmp(KEYS[k].name, name) == 0)
+            return k;
+    }
+    return -1;
+}
+
+static void known_keys(const char *section, char *buf, size_t len)
+{
+    buf[0] = '\0';
+    for (int k = 0; k < K_COUNT; k++)
+        if (strcmp(KEYS[k].section, section) == 0) {
+            size_t used = strlen(buf);
+            snprintf(buf + used, len - used, "%s%s", used ? " " : "", KEYS[k].name);
+        }
+}
+
+/* Appends the numbers in value to key k; returns 0 or -1 (error reported). Numbers are separated by
+ * white space or commas and parsed in place, so no number is ever cut. */
+static int parse_numbers(parse_state *s, int k, const char *value)
+{
+    const char *p = value;
+    for (;;) {
+        p += strspn(p, " \t,");
+        if (*p == '\0')
+            return 0;
+        const size_t len = strcspn(p, " \t,");
+        char *end;
+        errno = 0;
+        const double x = strtod(p, &end);
+        /* ERANGE with a tiny result is underflow (a denormal or 0): a finite number, accepted */
+        const int overflow = errno == ERANGE && fabs(x) > 1.0;
+        if (end != p + len || len == 0 || overflow || !isfinite(x)) {
+            char tok[48];
+            snprintf(tok, sizeof tok, "%.*s%s", (int)(len < 40 ? len : 40), p, len > 40 ? "..." : "");
+            fail(s, s->in.line, k, "'%s' is not a finite number", tok);
+            return -1;
+        }
+        if (s->n[k] >= KEYS[k].count) {
+            char d[96];
+            snprintf(d, sizeof d, "%d (%s)", KEYS[k].count, KEYS[k].what);
+            fail(s, s->in.line, k, "too many numbers: expects %s", d);
+            return -1;
+        }
+        s->v_line[k][s->n[k]] = s->in.line;
+        s->v[k][s->n[k]++] = x;
+        p += len;
+    }
+}
+
+static int parse_choice(parse_state *s, int k, const char *value)
+{
+    const key_def *d = &KEYS[k];
+    if (d->kind == K_BOOL) {
+        static const char *const yes[] = {"true", "yes", "on", "1"}, *const no[] = {"false", "no", "off", "0"};
+        for (int i = 0; i < 4; i++) {
+            if (strcasecmp(value, yes[i]) == 0) { s->v[k][0] = 1; s->n[k] = 1; return 0; }
+            if (strcasecmp(value, no[i]) == 0) { s->v[k][0] = 0; s->n[k] = 1; return 0; }
+        }
+        fail(s, s->in.line, k, "'%s' is not a boolean (true or false)", value);
+        return -1;
+    }
+    /* enum: choices "a|b|c", stored as the index */
+    int idx = 0;
+    for (const char *c = d->what; *c; idx++) {
+        size_t len = strcspn(c, "|");
+        if (strlen(value) == len && strncmp(c, value, len) == 0) {
+            s->v[k][0] = idx;
+            s->n[k] = 1;
+            return 0;
+        }
+        c += len + (c[len] == '|');
+    }
+    char detail[128];
+    snprintf(detail, sizeof detail, "'%s' is not one of %s", value, d->what);
+    fail(s, s->in.line, k, "%s", detail);
+    return -1;
+}
+
+static int on_key(void *user, const char *section, const char *name, const char *value)
+{
+    parse_state *s = user;
+    if (s->failed)
+        return 1;
+    int section_known;
+    const int k = find_key(section, name, &section_known);
+    if (!section_known) {
+        char d[128];
+        snprintf(d, sizeof d, "[%s]", section);
+        fail(s, s->in.line, -1, "unknown section %s (known: motion turbulence augmentation washout platform can)", d);
+        return 0;
+    }
+    if (k < 0) {
+        char d[512], known[400];
+        known_keys(section, known, sizeof known);
+        snprintf(d, sizeof d, "unknown key '%s' in [%s] (known: %s)", name, section, known);
+        fail(s, s->in.line, -1, "%s", d);
+        return 0;
+    }
+    const int numeric = KEYS[k].kind == K_NUM || KEYS[k].kind == K_INT;
+    const int is_list = numeric && KEYS[k].count > 1;
+    if (s->in.indented && s->last_key == k) { /* inih passes an indented line as more of the last key */
+        if (strchr(value, '='))
+            fail(s, s->in.line, k, "an indented 'key = value' line is read as more of this key: start key lines in "
+                 "column 1%s", "");
+        else if (!is_list)
+            fail(s, s->in.line, k, "an indented line continues this key, which takes a single value%s", "");
+        else
+            return parse_numbers(s, k, value) == 0;
+        return 0;
+    }
+    s->last_key = k;
+    if (s->key_line[k]) {
+        char d[32];
+        snprintf(d, sizeof d, "%d", s->key_line[k]);
+        fail(s, s->in.line, k, "given twice (first on line %s)", d);
+        return 0;
+    }
+    s->key_line[k] = s->in.line;
+    if (value[0] == '\0' && !is_list) { /* a list may start on the indented lines below */
+        fail(s, s->in.line, k, "missing value%s", "");
+        return 0;
+    }
+    if (numeric)
+        return parse_numbers(s, k, value) == 0;
+    if (KEYS[k].kind == K_STR) {
+        if (strlen(value) >= sizeof s->str[k]) {
+            fail(s, s->in.line, k, "longer than 255 characters%s", "");
+            return 0;
+        }
+        strcpy(s->str[k], value);
+        s->n[k] = 1;
+        return 1;
+    }
+    return parse_choice(s, k, value) == 0;
+}
+
+/* Counts and ranges of every key, after the whole file was read. */
+static int check_keys(parse_state *s)
+{
+    const double rate_hz = s->key_line[K_RATE] ? s->v[K_RATE][0] : KEYS[K_RATE].def[0];
+    const double w_max_radps = 0.1 * M_PI * rate_hz; /* a tenth of the Nyquist frequency */
+    for (int k = 0; k < K_COUNT && !s->failed; k++) {
+        const key_def *d = &KEYS[k];
+        const int line = s->key_line[k];
+        if (!line) {
+            if (d->required)
+                fail(s, 0, k, "missing (required; %s)", d->what);
+            else
+                for (int i = 0; i < d->count; i++)
+                    s->v[k][i] = d->def[i];
+            s->n[k] = d->count;
+            continue;
+        }
+        if (d->kind != K_NUM && d->kind != K_INT)
+            continue;
+        if (s->n[k] != d->count) {
+            char detail[160];
+            snprintf(detail, sizeof detail, "expects %d number%s (%s), got %d", d->count, d->count > 1 ? "s" : "",
+                     d->what, s->n[k]);
+            fail(s, line, k, "%s", detail);
+            break;
+        }
+        char detail[200];
+        if (strcmp(d->what, HP3) == 0 || strcmp(d->what, HP2) == 0) {
+            const double wn = s->v[k][0], zeta = s->v[k][1], wb = d->count == 3 ? s->v[k][2] : 0.0;
+            if (!(wn > 0.0 && wn <= w_max_radps))
+                snprintf(detail, sizeof detail, "wn = %g rad/s must be in (0, %g] (a tenth of Nyquist at %g Hz)", wn,
+                         w_max_radps, rate_hz);
+            else if (!(zeta > 0.0 && zeta <= 5.0))
+                snprintf(detail, sizeof detail, "zeta = %g must be in (0, 5]", zeta);
+            else if (!(wb >= 0.0 && wb <= w_max_radps))
+                snprintf(detail, sizeof detail, "wb = %g rad/s must be 0 (second order) or in (0, %g]", wb, w_max_radps);
+            else
+                continue;
+            fail(s, line, k, "%s", detail);
+            break;
+        }
+        double hi = d->hi;
+        if (k == K_AUG_POLE)
+            hi = w_max_radps;
+        for (int i = 0; i < d->count; i++) {
+            const double x = s->v[k][i];
+            const int whole = d->kind != K_INT || x == floor(x);
+            if ((d->lo_open ? x > d->lo : x >= d->lo) && x <= hi && whole)
+                continue;
+            char which[48] = "", unit[16] = "";
+            if (d->count == 18)
+                snprintf(which, sizeof which, "joint %d %c = ", i / 3 + 1, "xyz"[i % 3]);
+            else if (d->count == 3)
+                snprintf(which, sizeof which, "%c = ", "xyz"[i]);
+            if (d->count <= 3 && strcmp(d->what, "-") != 0 && !strchr(d->what, ' '))
+                snprintf(unit, sizeof unit, " %s", d->what);
+            else if (d->count > 1 && strstr(d->what, ", m"))
+                snprintf(unit, sizeof unit, " m");
+            if (!whole)
+                snprintf(detail, sizeof detail, "%s%g is not a whole number", which, x);
+            else
+                snprintf(detail, sizeof detail, "%s%.15g%s is outside %s%g, %g]", which, x, unit,
+                         d->lo_open ? "(" : "[", d->lo, hi);
+            fail(s, s->v_line[k][i], k, "%s", detail);
+            break;
+        }
+    }
+    return s->failed ? -1 : 0;
+}
+
+static void hp_from(const parse_state *s, int k, gc_hp_params *hp)
+{
+    hp->wn_radps = s->v[k][0];
+    hp->zeta = s->v[k][1];
+    hp->wb_radps = KEYS[k].count == 3 ? s->v[k][2] : 0.0;
+}
+
+static void fill_conf(const parse_state *s, gc_conf *c)
+{
+    memset(c, 0, sizeof *c);
+    c->rate_hz = s->v[K_RATE][0];
+    c->thread = s->v[K_THREAD][0] != 0;
+    c->rt_priority = (int)s->v[K_RTPRIO][0];
+    c->turb_source = (gc_turb_source)(int)s->v[K_SOURCE][0];
+    static const double intensity_sigma_mps[3] = {1.05, 2.18, 6.35}; /* light, moderate, severe at 21,000 ft */
+    gc_turb_params *t = &c->turb;
+    t->sigma_mps = s->key_line[K_SIGMA] ? s->v[K_SIGMA][0] : intensity_sigma_mps[(int)s->v[K_INTENSITY][0]];
+    t->L_m = s->v[K_LSCALE][0];
+    for (int i = 0; i < 3; i++) {
+        t->dims.n[i] = (int)s->v[K_GRID][i];
+        t->dims.d_m[i] = s->v[K_SPACING][i];
+    }
+    t->seed = (uint64_t)s->v[K_SEED][0];
+    t->patchy = s->v[K_PATCHY][0] != 0;
+    t->patchy_kurtosis = s->v[K_KURT][0];
+    t->patch_length_m = s->key_line[K_PATCHLEN] ? s->v[K_PATCHLEN][0] : 10.0 * t->L_m;
+    t->span_m = s->v[K_SPAN][0];
+    t->tail_arm_m = s->v[K_TAIL][0];
+    if (strcmp(s->str[K_CACHE], "none") != 0)
+        snprintf(t->cache_dir, sizeof t->cache_dir, "%s", s->str[K_CACHE]);
+    t->background = s->v[K_BACKGROUND][0] != 0;
+    t->threads = (int)s->v[K_TTHREADS][0];
+    c->augment.enabled = s->v[K_AUG_EN][0] != 0;
+    c->augment.tf_gain = s->v[K_AUG_GAIN][0];
+    c->augment.tf_pole_radps = s->v[K_AUG_POLE][0];
+    c->augment.scale = s->v[K_AUG_SCALE][0];
+    hp_from(s, K_AUG_HPZ, &c->augment.hp_z);
+    for (int i = 0; i < 6; i++)
+        c->washout.scale[i] = s->v[K_SX + i][0];
+    for (int i = 0; i < 3; i++) {
+        hp_from(s, K_HPX + i, &c->washout.hp_trans[i]);
+        hp_from(s, K_HPP + i, &c->washout.hp_rot[i]);
+    }
+    hp_from(s, K_TILT_LP, &c->washout.tilt_lp);
+    c->washout.tilt_rate_limit_radps = s->v[K_TILT_RATE][0] * M_PI / 180.0;
+    for (int i = 0; i < GC_LEGS; i++)
+        for (int j = 0; j < 3; j++) {
+            c->base_joints_m[i][j] = s->v[K_BASE][3 * i + j];
+            c->top_joints_m[i][j] = s->v[K_TOP][3 * i + j];
+        }
+    c->neutral_height_m = s->v[K_NEUTRAL][0];
+    c->legs.leg_min_m = s->v[K_LMIN][0];
+    c->legs.leg_max_m = s->v[K_LMAX][0];
+    c->legs.speed_max_mps = s->v[K_LSPEED][0];
+    c->legs.accel_max_mps2 = s->v[K_LACC][0];
+    for (int j = 0; j < 3; j++)
+        c->pilot_offset_m[j] = s->v[K_PILOT][j];
+    c->can_enabled = s->v[K_CAN_EN][0] != 0;
+    gc_can_conf *cc = &c->can;
+    const char *ifn = s->key_line[K_CAN_IF] ? s->str[K_CAN_IF] : "can0";
+    const size_t ifn_len = strlen(ifn) < sizeof cc->interface ? strlen(ifn) : sizeof cc->interface - 1;
+    memcpy(cc->interface, ifn, ifn_len); /* a longer name is refused by check_can */
+    cc->interface[ifn_len] = '\0';
+    for (int i = 0; i < GC_CANBUS_NODES; i++)
+        cc->bus.node_ids[i] = (uint8_t)s->v[K_CAN_NODES][i];
+    cc->bitrate_bps = s->v[K_CAN_BITRATE][0];
+    cc->bus.counts_per_m = s->v[K_CAN_CPM][0];
+    cc->bus.position_offset_m = s->v[K_CAN_OFFSET][0];
+    cc->bus.sync_period_us = s->key_line[K_CAN_SYNC] ? (uint32_t)s->v[K_CAN_SYNC][0] : (uint32_t)lround(1e6 / c->rate_hz);
+    cc->bus.heartbeat_producer_ms = (uint16_t)s->v[K_CAN_HBP][0];
+    cc->bus.heartbeat_timeout_ms = (uint32_t)s->v[K_CAN_HBT][0];
+    cc->bus.sdo_timeout_ms = (uint32_t)s->v[K_CAN_SDOT][0];
+    cc->bus.boot_timeout_ms = (uint32_t)s->v[K_CAN_BOOTT][0];
+    cc->bus.sdo_poll_interval_us = 0;
+    cc->bus.write_sync_period = 1;
+    cc->bus.following_error_max_m = s->v[K_CAN_FOLLOW][0];
+    cc->bus.startup_retries = (unsigned)s->v[K_CAN_RETRIES][0];
+    cc->bus.tpdo_miss_max = (unsigned)s->v[K_CAN_TPDO_MISS][0];
+    cc->bus.write_limits = s->v[K_CAN_DLIM][0] != 0;
+    cc->bus.leg_min_m = c->legs.leg_min_m;
+    cc->bus.leg_max_m = c->legs.leg_max_m;
+    cc->park_leg_m = s->key_line[K_CAN_PARK] ? s->v[K_CAN_PARK][0]
+                                             : c->legs.leg_min_m + 0.05 * (c->legs.leg_max_m - c->legs.leg_min_m);
+    cc->ramp_speed_mps = s->v[K_CAN_RAMP][0];
+    cc->watchdog_s = s->v[K_CAN_WD][0] * 1e-3;
+    cc->park_timeout_s = s->v[K_CAN_PARKT][0];
+    c->augment_full = (int)s->v[K_AUG_MODEL][0] == 1;
+    /* a relative data-file path is relative to the configuration file's directory */
+    const char *name = s->str[K_AUG_AIRCRAFT], *slash = strrchr(s->path, '/');
+    const size_t dir_len = (name[0] && name[0] != '/' && slash) ? (size_t)(slash - s->path) + 1 : 0;
+    if (dir_len + strlen(name) < sizeof c->block2_aircraft) {
+        memcpy(c->block2_aircraft, s->path, dir_len);
+        strcpy(c->block2_aircraft + dir_len, name);
+    } /* else left empty: check_conf reports it */
+}
+
+/* The line to blame for key k: where it was given, else where [can] enabled was. */
+static int can_line(const parse_state *s, int k)
+{
+    return s->key_line[k] ? s->key_line[k] : s->key_line[K_CAN_EN];
+}
+
+/* [can] cross-checks (only with enabled = true). The bus load is computed into c. */
+static int check_can(parse_state *s, gc_conf *c, const gc_hexapod *h)
+{
+    gc_can_conf *cc = &c->can;
+    const gc_canbus_params *b = &cc->bus;
+    char d[320];
+    const char *ifn = s->key_line[K_CAN_IF] ? s->str[K_CAN_IF] : "can0";
+    if (strlen(ifn) == 0 || strlen(ifn) > 15 || strpbrk(ifn, "/ \t")) {
+        fail(s, can_line(s, K_CAN_IF), K_CAN_IF, "'%s' is not an interface name (1..15 characters, no '/' or blank)", ifn);
+        return -1;
+    }
+    for (int i = 0; i < GC_CANBUS_NODES; i++)
+        for (int j = 0; j < i; j++)
+            if (b->node_ids[i] == b->node_ids[j]) {
+                snprintf(d, sizeof d, "node %u is given twice (legs %d and %d)", (unsigned)b->node_ids[i], j + 1, i + 1);
+                fail(s, can_line(s, K_CAN_NODES), K_CAN_NODES, "%s", d);
+                return -1;
+            }
+    if (!(fabs(b->counts_per_m) >= 1000.0)) {
+        snprintf(d, sizeof d, "%g counts/m: at least 1000 in magnitude (1 mm resolution); negative reverses", b->counts_per_m);
+        fail(s, can_line(s, K_CAN_CPM), K_CAN_CPM, "%s", d);
+        return -1;
+    }
+    const double ends_m[2] = {c->legs.leg_min_m, c->legs.leg_max_m};
+    for (int i = 0; i < 2; i++) {
+        const double counts = (ends_m[i] - b->position_offset_m) * b->counts_per_m;
+        if (fabs(counts) > 2147483647.0) {
+            snprintf(d, sizeof d, "leg %g m is %.0f counts with position_offset_m = %g m: outside int32", ends_m[i], counts,
+                     b->position_offset_m);
+            fail(s, can_line(s, K_CAN_CPM), K_CAN_CPM, "%s", d);
+            return -1;
+        }
+    }
+    const double step_us = 1e6 / c->rate_hz;
+    if (fabs(b->sync_period_us - step_us) > 1e-6 * step_us) {
+        snprintf(d, sizeof d, "%u us must equal the motion step 1e6 / [motion] rate_hz = %.6g us (one SYNC a step)",
+                 (unsigned)b->sync_period_us, step_us);
+        fail(s, can_line(s, K_CAN_SYNC), K_CAN_SYNC, "%s", d);
+        return -1;
+    }
+    uint8_t mant;
+    int8_t expo;
+    if (gc_co_interp_period(b->sync_period_us, &mant, &expo) != 0) {
+        snprintf(d, sizeof d, "%u us has no exact CiA 402 interpolation period (0x60C2: mantissa 1..255 x 10^-3..-6 s)",
+                 (unsigned)b->sync_period_us);
+        fail(s, can_line(s, K_CAN_SYNC), K_CAN_SYNC, "%s", d);
+        return -1;
+    }
+    if (b->heartbeat_timeout_ms < 1.5 * b->heartbeat_producer_ms) {
+        snprintf(d, sizeof d, "%u ms must be at least 1.5 x heartbeat_producer_ms = %u ms (one lost heartbeat is no fault)",
+                 (unsigned)b->heartbeat_timeout_ms, (unsigned)b->heartbeat_producer_ms);
+        fail(s, can_line(s, K_CAN_HBT), K_CAN_HBT, "%s", d);
+        return -1;
+    }
+    const double lo_m = c->legs.leg_min_m + 1e-3, hi_m = c->legs.leg_max_m - 1e-3;
+    if (!(cc->park_leg_m >= lo_m && cc->park_leg_m <= hi_m)) {
+        snprintf(d, sizeof d, "%g m must be within 1 mm of the stroke [leg_min_m, leg_max_m] = [%g, %g] m, inside it",
+                 cc->park_leg_m, c->legs.leg_min_m, c->legs.leg_max_m);
+        fail(s, can_line(s, K_CAN_PARK), K_CAN_PARK, "%s", d);
+        return -1;
+    }
+    double park_m[GC_LEGS];
+    for (int i = 0; i < GC_LEGS; i++)
+        park_m[i] = cc->park_leg_m;
+    gc_pose pose = {{0, 0, 0}, {0, 0, 0}};
+    if (gc_hexapod_fk(h, park_m, &pose, 50, 1e-9) < 0) {
+        snprintf(d, sizeof d, "%g m: no platform pose has all six legs at this length", cc->park_leg_m);
+        fail(s, can_line(s, K_CAN_PARK), K_CAN_PARK, "%s", d);
+        return -1;
+    }
+    if (cc->ramp_speed_mps > c->legs.speed_max_mps) {
+        snprintf(d, sizeof d, "%g m/s is above [platform] leg_speed_max_mps = %g m/s", cc->ramp_speed_mps,
+                 c->legs.speed_max_mps);
+        fail(s, can_line(s, K_CAN_RAMP), K_CAN_RAMP, "%s", d);
+        return -1;
+    }
+    if (cc->watchdog_s < 2.0 / c->rate_hz) {
+        snprintf(d, sizeof d, "%g ms is shorter than two motion steps (%g ms)", cc->watchdog_s * 1e3, 2e3 / c->rate_hz);
+        fail(s, can_line(s, K_CAN_WD), K_CAN_WD, "%s", d);
+        return -1;
+    }
+    /* the longest park: the whole stroke at the ramp speed, plus the acceleration phases and a second */
+    const double stroke_m = c->legs.leg_max_m - c->legs.leg_min_m;
+    const double need_s = stroke_m / cc->ramp_speed_mps + cc->ramp_speed_mps / c->legs.accel_max_mps2 + 1.0;
+    if (cc->park_timeout_s < need_s) {
+        snprintf(d, sizeof d, "%g s is shorter than the longest park (the %g m stroke at %g m/s, + 1 s: %.2f s)",
+                 cc->park_timeout_s, stroke_m, cc->ramp_speed_mps, need_s);
+        fail(s, can_line(s, K_CAN_PARKT), K_CAN_PARKT, "%s", d);
+        return -1;
+    }
+    const gc_co_busload_cfg lc = {cc->bitrate_bps, 1e6 / b->sync_period_us, GC_CANBUS_NODES, 1, 6, 6,
+                                  (double)b->heartbeat_producer_ms};
+    gc_co_busload load;
+    char sub[160];
+    if (gc_co_busload_compute(&lc, &load, sub, sizeof sub) != 0) {
+        fail(s, can_line(s, K_CAN_BITRATE), K_CAN_BITRATE, "%s", sub);
+        return -1;
+    }
+    cc->busload_worst_pct = load.worst_pct;
+    cc->busload_nominal_pct = load.nominal_pct;
+    if (load.worst_pct > 80.0) {
+        snprintf(d, sizeof d,
+                 "the traffic (SYNC + 6 RPDO1 + 6 TPDO1 every %u us, 6 heartbeats every %u ms) loads the bus to %.1f %% "
+                 "worst case (%.1f %% nominal) at %.0f bit/s; at most 80 %%: raise bitrate or sync_period_us",
+                 (unsigned)b->sync_period_us, (unsigned)b->heartbeat_producer_ms, load.worst_pct, load.nominal_pct,
+                 cc->bitrate_bps);
+        fail(s, can_line(s, K_CAN_BITRATE), K_CAN_BITRATE, "%s", d);
+        return -1;
+    }
+    return 0;
+}
+
+/* Cross-checks between keys. */
+static int check_conf(parse_state *s, gc_conf *c)
+{
+    if (s->key_line[K_SIGMA] && s->key_line[K_INTENSITY]) {
+        char d[32];
+        snprintf(d, sizeof d, "%d", s->key_line[K_INTENSITY]);
+        fail(s, s->key_line[K_SIGMA], K_SIGMA, "give sigma_mps or intensity, not both (intensity is on line %s)", d);
+    } else if (c->turb.dims.n[0] % 2 || c->turb.dims.n[1] % 2 || c->turb.dims.n[2] % 2 ||
+             (double)c->turb.dims.n[0] * c->turb.dims.n[1] * c->turb.dims.n[2] > 268435456.0)
+        fail(s, s->key_line[K_GRID], K_GRID, "every count must be even and their product at most 2^28%s", "");
+    else if (c->turb.patch_length_m > 0.5 * c->turb.dims.n[0] * c->turb.dims.d_m[0]) {
+        char d[160];
+        snprintf(d, sizeof d, "%g m does not fit twice in the box length %g m (grid x spacing along x)",
+                 c->turb.patch_length_m, c->turb.dims.n[0] * c->turb.dims.d_m[0]);
+        fail(s, s->key_line[K_PATCHLEN] ? s->key_line[K_PATCHLEN] : s->key_line[K_GRID], K_PATCHLEN, "%s", d);
+    } else if (s->str[K_AUG_AIRCRAFT][0] && !c->block2_aircraft[0])
+        fail(s, s->key_line[K_AUG_AIRCRAFT], K_AUG_AIRCRAFT,
+             "the path, joined to this file's directory, is longer than 511 characters%s", "");
+    else if (c->augment_full && !c->block2_aircraft[0])
+        fail(s, s->key_line[K_AUG_MODEL], K_AUG_MODEL,
+             "full needs [augmentation] aircraft = the block-2 aircraft data file%s", "");
+    else if (!(c->legs.leg_max_m > c->legs.leg_min_m)) {
+        char d[96];
+        snprintf(d, sizeof d, "%g m must be above leg_min_m = %g m", c->legs.leg_max_m, c->legs.leg_min_m);
+        fail(s, s->key_line[K_LMAX], K_LMAX, "%s", d);
+    }
+    if (s->failed)
+        return -1;
+
+    gc_hexapod h;
+    char sub[200];
+    if (gc_hexapod_init(&h, c->base_joints_m, c->top_joints_m, c->neutral_height_m, sub, sizeof sub) != 0) {
+        fail(s, s->key_line[K_TOP], K_TOP, "%s", sub);
+        return -1;
+    }
+    const gc_pose neutral = {{0, 0, 0}, {0, 0, 0}};
+    double leg_m[GC_LEGS];
+    gc_hexapod_ik(&h, &neutral, leg_m);
+    for (int i = 0; i < GC_LEGS; i++) {
+        if (leg_m[i] > c->legs.leg_min_m && leg_m[i] < c->legs.leg_max_m)
+            continue;
+        snprintf(sub, sizeof sub, "the neutral pose puts leg %d at %.4f m, outside [leg_min_m, leg_max_m] = [%g, %g] m",
+                 i + 1, leg_m[i], c->legs.leg_min_m, c->legs.leg_max_m);
+        fail(s, s->key_line[K_NEUTRAL], K_NEUTRAL, "%s", sub);
+        return -1;
+    }
+    return c->can_enabled ? check_can(s, c, &h) : 0;
+}
+
+int gc_conf_load(gc_conf *c, const char *path, char *err, size_t err_len)
+{
+    parse_state *s = calloc(1, sizeof *s);
+    if (!s)
+        return gc_errf(err, err_len, "%s: out of memory", path ? path : "(null)");
+    int rc = -1;
+    s->path = path ? path : "(null)";
+    s->err = err;
+    s->err_len = err_len;
+    s->last_key = -1;
+    s->in.f = path ? fopen(path, "r") : NULL;
+    if (!s->in.f) {
+        gc_errf(err, err_len, "%s: cannot open: %s", s->path, path ? strerror(errno) : "no path");
+        goto out;
+    }
+    const int ini_rc = ini_parse_stream(read_line, s, on_key, s);
+    /* inih returns the first line it found wrong (a syntax error, or a line our handler refused);
+     * a syntax error before our first error is the one to report */
+    if (ini_rc < 0 || (ini_rc > 0 && (!s->failed || ini_rc < s->fail_line))) {
+        if (ini_rc < 0)
+            gc_errf(err, err_len, "%s: read error", s->path);
+        else
+            gc_errf(err, err_len, "%s:%d: syntax error: expected [section], key = value, or a ; or # comment",
+                    s->path, ini_rc);
+        s->failed = 1;
+    }
+    if (!s->failed && check_keys(s) == 0) {
+        fill_conf(s, c);
+        rc = check_conf(s, c);
+    }
+out:
+    if (s->in.f)
+        fclose(s->in.f);
+    free(s);
+    return rc;
+}

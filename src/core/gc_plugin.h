@@ -1,0 +1,40 @@
+/* gc_plugin: one plugin instance, the motion chain behind the host ABI (include/gustcue/gustcue.h).
+ * gustcue.c exports these as the gustcue_api table. */
+#ifndef GC_PLUGIN_H
+#define GC_PLUGIN_H
+
+#include <stddef.h>
+
+#include <stdint.h>
+
+#include "drives/gc_can.h"
+#include "gustcue/gustcue.h"
+
+gustcue_plugin *gc_plugin_create(const char *conf_path, char *err, size_t err_len);
+int gc_plugin_frame(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame_out *out);
+void gc_plugin_destroy(gustcue_plugin *p);
+
+/* For tests, tools and benchmarks: create with a CAN transport given instead of [can] interface (an
+ * in-memory fake with emulated drives). can must outlive the plugin. on_cycle (may be NULL) is called
+ * just before every CAN cycle, with that cycle's time, on whichever thread runs the cycle (create's
+ * and destroy's loops, frame(), or the motion thread): there a test's fake drives answer what the
+ * master sent. no_sleep: create's start-up and destroy's park loops do not sleep between cycles (the
+ * cycle time still advances by sync_period_us). A NULL hooks is gc_plugin_create. */
+typedef struct gc_plugin_hooks {
+    gc_can_transport *can;
+    void (*on_cycle)(void *user, uint64_t now_us);
+    void *user;
+    int no_sleep;
+} gc_plugin_hooks;
+gustcue_plugin *gc_plugin_create_hooked(const char *conf_path, const gc_plugin_hooks *hooks, char *err,
+                                        size_t err_len);
+
+/* For tests and tools: called after every motion step with that step's output (NULL to remove).
+ * The callback runs inside frame(), so it must be real-time safe where that matters. */
+typedef void (*gc_step_observer)(void *user, const gustcue_frame_out *step_out);
+void gc_plugin_set_observer(gustcue_plugin *p, gc_step_observer fn, void *user);
+
+/* The motion step, s (1 / [motion] rate_hz). */
+double gc_plugin_step_s(const gustcue_plugin *p);
+
+#endif

@@ -1,0 +1,333 @@
+#include "drives/gc_can.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <net/if.h>
+#include <sys/ioctl.h>
+#include <sys/socket.h>
+#include <sys/uio.h>
+
+#include <linux/can.h>
+#include <linux/can/error.h>
+#include <linux/can/raw.h>
+
+#include "util/gc_err.h"
+
+_Static_assert(GC_CAN_ERR_CRTL == CAN_ERR_CRTL, "GC_CAN_ERR_CRTL matches Linux");
+_Static_assert(GC_CAN_ERR_ACK == CAN_ERR_ACK, "GC_CAN_ERR_ACK matches Linux");
+_Static_assert(GC_CAN_ERR_BUSOFF == CAN_ERR_BUSOFF, "GC_CAN_ERR_BUSOFF matches Linux");
+_Static_assert(sizeof(((gc_can_socket *)0)->ifname) == IFNAMSIZ, "ifname holds IFNAMSIZ bytes");
+
+#define SO_RXQ_OVFL_OPT 40 /* SO_RXQ_OVFL (asm-generic/socket.h), in case libc's headers lack it */
+#ifdef SO_RXQ_OVFL
+_Static_assert(SO_RXQ_OVFL == SO_RXQ_OVFL_OPT, "SO_RXQ_OVFL value");
+#endif
+
+/* Formats "what: <errno text> (errno N)" into buf; thread-safe (XSI strerror_r). */
+static void errno_text(char *buf, size_t len, const char *what, int errnum)
+{
+    char txt[80];
+    if (strerror_r(errnum, txt, sizeof txt) != 0)
+        snprintf(txt, sizeof txt, "unknown error");
+    snprintf(buf, len, "%s: %s (errno %d)", what, txt, errnum);
+}
+
+static void set_failure(gc_can_transport *t, int errnum, const char *what)
+{
+    t->last_errno = errnum;
+    errno_text(t->last_error, sizeof t->last_error, what, errnum);
+}
+
+int gc_can_send(gc_can_transport *t, const gc_can_frame *f)
+{
+    if (f->dlc > GC_CAN_MAX_DLC || f->id > GC_CAN_SFF_MASK || (f->flags & GC_CAN_FLAG_ERR)) {
+        t->counters.tx_errors++;
+        t->last_errno = EINVAL;
+        snprintf(t->last_error, sizeof t->last_error, "CAN send: malformed frame id 0x%X dlc %u flags 0x%X",
+                 (unsigned)f->id, (unsigned)f->dlc, (unsigned)f->flags);
+        return -EINVAL;
+    }
+    const int rc = t->send(t, f);
+    if (rc == 0) {
+        t->counters.tx_frames++;
+    } else if (rc == GC_CAN_DROPPED) {
+        t->counters.tx_dropped++;
+    } else {
+        t->counters.tx_errors++;
+        set_failure(t, -rc, "CAN send");
+    }
+    return rc;
+}
+
+int gc_can_recv(gc_can_transport *t, gc_can_frame *f)
+{
+    const int rc = t->recv(t, f);
+    if (rc == 1) {
+        if (f->flags & GC_CAN_FLAG_ERR) {
+            t->counters.rx_error_frames++;
+            if (f->err_class & GC_CAN_ERR_BUSOFF)
+                t->counters.bus_off++;
+            if (f->err_class & GC_CAN_ERR_CRTL)
+                t->counters.ctrl_problems++;
+            if (f->err_class & GC_CAN_ERR_ACK)
+                t->counters.no_ack++;
+        } else {
+            t->counters.rx_frames++;
+        }
+    } else if (rc < 0) {
+        t->counters.rx_errors++;
+        set_failure(t, -rc, "CAN receive");
+    }
+    return rc;
+}
+
+void gc_can_close(gc_can_transport *t)
+{
+    if (t->close)
+        t->close(t);
+}
+
+const char *gc_can_last_error(const gc_can_transport *t)
+{
+    return t->last_error;
+}
+
+/* ---- SocketCAN ---- */
+
+static int sock_send(gc_can_transport *t, const gc_can_frame *f)
+{
+    gc_can_socket *s = t->ctx;
+    struct can_frame cf;
+    memset(&cf, 0, sizeof cf);
+    cf.can_id = f->id & CAN_SFF_MASK;
+    if (f->flags & GC_CAN_FLAG_RTR)
+        cf.can_id |= CAN_RTR_FLAG;
+    cf.len = f->dlc;
+    memcpy(cf.data, f->data, f->dlc);
+    const ssize_t n = send(s->fd, &cf, sizeof cf, MSG_DONTWAIT);
+    if (n == (ssize_t)sizeof cf)
+        return 0;
+    if (n >= 0)
+        return -EIO; /* a raw CAN socket writes whole frames or nothing */
+    if (errno == ENOBUFS || errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)
+        return GC_CAN_DROPPED; /* queue full: drop this (stale next cycle) frame */
+    return -errno;
+}
+
+static int sock_recv(gc_can_transport *t, gc_can_frame *f)
+{
+    gc_can_socket *s = t->ctx;
+    /* Frames of other kinds cannot pass the filters; skip a bounded number should one appear. */
+    for (int tries = 0; tries < 8; tries++) {
+        struct can_frame cf;
+        struct iovec iov = {.iov_base = &cf, .iov_len = sizeof cf};
+        union {
+            char buf[CMSG_SPACE(sizeof(uint32_t))];
+            struct cmsghdr align;
+        } ctrl;
+        struct msghdr msg;
+        memset(&msg, 0, sizeof msg);
+        msg.msg_iov = &iov;
+        msg.msg_iovlen = 1;
+        msg.msg_control = ctrl.buf;
+        msg.msg_controllen = sizeof ctrl.buf;
+        const ssize_t n = recvmsg(s->fd, &msg, MSG_DONTWAIT);
+        if (n < 0) {
+            if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)
+                return 0;
+            return -errno;
+        }
+        for (struct cmsghdr *c = CMSG_FIRSTHDR(&msg); c; c = CMSG_NXTHDR(&msg, c)) {
+            if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL_OPT &&
+                c->cmsg_len >= CMSG_LEN(sizeof(uint32_t))) {
+                uint32_t drops;
+                memcpy(&drops, CMSG_DATA(c), sizeof drops);
+                t->counters.rx_overflow += (uint32_t)(drops - s->rxq_ovfl); /* cumulative, may wrap */
+                s->rxq_ovfl = drops;
+            }
+        }
+        if (n != (ssize_t)sizeof cf)
+            return -EIO;
+        memset(f, 0, sizeof *f);
+        if (cf.can_id & CAN_ERR_FLAG) {
+            f->flags = GC_CAN_FLAG_ERR;
+            f->err_class = cf.can_id & CAN_ERR_MASK;
+            f->dlc = GC_CAN_MAX_DLC;
+            memcpy(f->data, cf.data, GC_CAN_MAX_DLC);
+            return 1;
+        }
+        if (cf.can_id & CAN_EFF_FLAG)
+            continue;
+        f->id = (uint16_t)(cf.can_id & CAN_SFF_MASK);
+        f->dlc = cf.len > GC_CAN_MAX_DLC ? GC_CAN_MAX_DLC : cf.len;
+        if (cf.can_id & CAN_RTR_FLAG)
+            f->flags |= GC_CAN_FLAG_RTR;
+        memcpy(f->data, cf.data, f->dlc);
+        return 1;
+    }
+    return 0;
+}
+
+static void sock_close(gc_can_transport *t)
+{
+    gc_can_socket *s = t->ctx;
+    if (s->fd >= 0)
+        close(s->fd);
+    s->fd = -1;
+}
+
+/* Closes fd, formats "<step> on <ifname>: <errno text>" and returns -errnum. */
+static int open_fail(gc_can_socket *s, int errnum, const char *step, char *err, size_t err_len)
+{
+    char what[96];
+    snprintf(what, sizeof what, "CAN %s on '%s'", step, s->ifname);
+    if (s->fd >= 0)
+        close(s->fd);
+    s->fd = -1;
+    char msg[192];
+    errno_text(msg, sizeof msg, what, errnum);
+    gc_errf(err, err_len, "%s", msg);
+    return -errnum;
+}
+
+int gc_can_socket_open(gc_can_socket *s, const char *ifname, const uint8_t *node_ids, int n_nodes, char *err,
+                       size_t err_len)
+{
+    memset(s, 0, sizeof *s);
+    s->fd = -1;
+    if (!ifname || !ifname[0] || strlen(ifname) >= sizeof s->ifname)
+        return gc_errf(err, err_len, "CAN interface name '%s' must have 1..%zu characters", ifname ? ifname : "",
+                       sizeof s->ifname - 1),
+               -EINVAL;
+    memcpy(s->ifname, ifname, strlen(ifname) + 1);
+    if (n_nodes < 1 || n_nodes > GC_CAN_SOCKET_MAX_NODES || !node_ids)
+        return gc_errf(err, err_len, "CAN socket on '%s': %d nodes, must be 1..%d", ifname, n_nodes,
+                       GC_CAN_SOCKET_MAX_NODES),
+               -EINVAL;
+    struct can_filter flt[4 * GC_CAN_SOCKET_MAX_NODES];
+    static const uint16_t base[4] = {0x180, 0x580, 0x080, 0x700}; /* TPDO1, SDO response, EMCY, heartbeat */
+    for (int i = 0; i < n_nodes; i++) {
+        if (node_ids[i] < 1 || node_ids[i] > 127)
+            return gc_errf(err, err_len, "CAN socket on '%s': node id %u must be 1..127", ifname,
+                           (unsigned)node_ids[i]),
+                   -EINVAL;
+        for (int k = 0; k < 4; k++) {
+            flt[4 * i + k].can_id = (canid_t)(base[k] + node_ids[i]);
+            flt[4 * i + k].can_mask = CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG; /* standard data frames */
+        }
+    }
+
+    s->fd = socket(PF_CAN, SOCK_RAW, CAN_RAW);
+    if (s->fd < 0)
+        return open_fail(s, errno, "socket(PF_CAN, SOCK_RAW, CAN_RAW)", err, err_len);
+    const int fl = fcntl(s->fd, F_GETFL);
+    if (fl < 0 || fcntl(s->fd, F_SETFL, fl | O_NONBLOCK) < 0 || fcntl(s->fd, F_SETFD, FD_CLOEXEC) < 0)
+        return open_fail(s, errno, "fcntl(O_NONBLOCK)", err, err_len);
+    if (setsockopt(s->fd, SOL_CAN_RAW, CAN_RAW_FILTER, flt, (socklen_t)(sizeof flt[0] * 4 * (size_t)n_nodes)) < 0)
+        return open_fail(s, errno, "setsockopt(CAN_RAW_FILTER)", err, err_len);
+    const can_err_mask_t emask = CAN_ERR_BUSOFF | CAN_ERR_CRTL | CAN_ERR_ACK;
+    if (setsockopt(s->fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &emask, sizeof emask) < 0)
+        return open_fail(s, errno, "setsockopt(CAN_RAW_ERR_FILTER)", err, err_len);
+    const int on = 1;
+    if (setsockopt(s->fd, SOL_SOCKET, SO_RXQ_OVFL_OPT, &on, sizeof on) < 0)
+        return open_fail(s, errno, "setsockopt(SO_RXQ_OVFL)", err, err_len);
+    struct ifreq ifr;
+    memset(&ifr, 0, sizeof ifr);
+    memcpy(ifr.ifr_name, s->ifname, sizeof s->ifname);
+    if (ioctl(s->fd, SIOCGIFINDEX, &ifr) < 0)
+        return open_fail(s, errno, "interface lookup (SIOCGIFINDEX)", err, err_len);
+    struct sockaddr_can addr;
+    memset(&addr, 0, sizeof addr);
+    addr.can_family = AF_CAN;
+    addr.can_ifindex = ifr.ifr_ifindex;
+    if (bind(s->fd, (struct sockaddr *)&addr, sizeof addr) < 0)
+        return open_fail(s, errno, "bind", err, err_len);
+
+    s->tp.send = sock_send;
+    s->tp.recv = sock_recv;
+    s->tp.close = sock_close;
+    s->tp.ctx = s;
+    return 0;
+}
+
+/* ---- In-memory fake ---- */
+
+static int ring_push(gc_can_fake_ring *r, const gc_can_frame *f)
+{
+    if (r->count >= r->cap)
+        return -ENOBUFS;
+    r->f[(r->head + r->count) % r->cap] = *f;
+    r->count++;
+    return 0;
+}
+
+static int ring_pop(gc_can_fake_ring *r, gc_can_frame *f)
+{
+    if (r->count == 0)
+        return 0;
+    *f = r->f[r->head];
+    r->head = (r->head + 1) % r->cap;
+    r->count--;
+    return 1;
+}
+
+static int fake_send(gc_can_transport *t, const gc_can_frame *f)
+{
+    gc_can_fake *fk = t->ctx;
+    if (fk->send_errno)
+        return -fk->send_errno;
+    return ring_push(&fk->tx, f) == 0 ? 0 : GC_CAN_DROPPED;
+}
+
+static int fake_recv(gc_can_transport *t, gc_can_frame *f)
+{
+    gc_can_fake *fk = t->ctx;
+    if (fk->recv_errno)
+        return -fk->recv_errno;
+    return ring_pop(&fk->rx, f);
+}
+
+int gc_can_fake_init(gc_can_fake *fk, unsigned tx_cap, unsigned rx_cap, char *err, size_t err_len)
+{
+    memset(fk, 0, sizeof *fk);
+    if (tx_cap < 1 || tx_cap > GC_CAN_FAKE_MAX || rx_cap < 1 || rx_cap > GC_CAN_FAKE_MAX)
+        return gc_errf(err, err_len, "fake CAN ring capacities %u/%u frames must be 1..%d", tx_cap, rx_cap,
+                       GC_CAN_FAKE_MAX),
+               -EINVAL;
+    fk->tx.cap = tx_cap;
+    fk->rx.cap = rx_cap;
+    fk->tp.send = fake_send;
+    fk->tp.recv = fake_recv;
+    fk->tp.close = NULL;
+    fk->tp.ctx = fk;
+    return 0;
+}
+
+int gc_can_fake_inject(gc_can_fake *fk, const gc_can_frame *f)
+{
+    if (ring_push(&fk->rx, f) != 0) {
+        fk->inject_dropped++;
+        fk->tp.counters.rx_overflow++;
+        return -ENOBUFS;
+    }
+    return 0;
+}
+
+int gc_can_fake_take(gc_can_fake *fk, gc_can_frame *f)
+{
+    return ring_pop(&fk->tx, f);
+}
+
+unsigned gc_can_fake_tx_pending(const gc_can_fake *fk)
+{
+    return fk->tx.count;
+}
+
+unsigned gc_can_fake_rx_pending(const gc_can_fake *fk)
+{
+    return fk->rx.count;
+}

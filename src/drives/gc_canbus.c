@@ -1,0 +1,489 @@
+/* gc_canbus: the per-cycle CAN driver of six CSP drives (see gc_canbus.h). */
+#include "drives/gc_canbus.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "util/gc_err.h"
+
+#define ALL_NODES ((1u << GC_CANBUS_NODES) - 1u)
+
+const char *gc_canbus_phase_name(gc_canbus_phase ph)
+{
+    switch (ph) {
+    case GC_CANBUS_RESET: return "reset";
+    case GC_CANBUS_BOOT: return "boot";
+    case GC_CANBUS_CONFIG: return "config";
+    case GC_CANBUS_START: return "start";
+    case GC_CANBUS_RUNNING: return "running";
+    case GC_CANBUS_ERROR: return "error";
+    }
+    return "unknown";
+}
+
+static void nodes_reset(gc_canbus *bus)
+{
+    for (int i = 0; i < GC_CANBUS_NODES; i++) {
+        gc_canbus_node *n = &bus->n[i];
+        const uint16_t emcy = n->emcy; /* an EMCY stays until the drive resets it */
+        memset(n, 0, sizeof *n);
+        n->emcy = emcy;
+        gc_cia402_init(&n->drv, 0, 0);
+    }
+    bus->ready = 0;
+    bus->engaged = 0;
+}
+
+int gc_canbus_init(gc_canbus *bus, gc_can_transport *t, const gc_canbus_params *params, char *err,
+                   size_t err_len)
+{
+    if (!bus || !t || !params)
+        return gc_errf(err, err_len, "canbus: NULL argument"), -EINVAL;
+    memset(bus, 0, sizeof *bus);
+    const gc_canbus_params *p = params;
+    for (int i = 0; i < GC_CANBUS_NODES; i++) {
+        if (p->node_ids[i] < 1 || p->node_ids[i] > 127)
+            return gc_errf(err, err_len, "canbus: node_ids[%d] = %u is not 1..127", i, (unsigned)p->node_ids[i]),
+                   -EINVAL;
+        for (int j = 0; j < i; j++)
+            if (p->node_ids[j] == p->node_ids[i])
+                return gc_errf(err, err_len, "canbus: node id %u appears twice", (unsigned)p->node_ids[i]),
+                       -EINVAL;
+    }
+    uint8_t mant;
+    int8_t expo;
+    if (gc_co_interp_period(p->sync_period_us, &mant, &expo) != 0)
+        return gc_errf(err, err_len, "canbus: sync_period_us = %u has no exact interpolation period",
+                       (unsigned)p->sync_period_us),
+               -EINVAL;
+    if (p->heartbeat_producer_ms == 0 || p->heartbeat_timeout_ms <= p->heartbeat_producer_ms)
+        return gc_errf(err, err_len,
+                       "canbus: heartbeat_producer_ms = %u must be > 0 and below heartbeat_timeout_ms = %u",
+                       (unsigned)p->heartbeat_producer_ms, (unsigned)p->heartbeat_timeout_ms),
+               -EINVAL;
+    if (p->sdo_timeout_ms == 0)
+        return gc_errf(err, err_len, "canbus: sdo_timeout_ms must be > 0"), -EINVAL;
+    if (!(p->following_error_max_m > 0.0) || !isfinite(p->following_error_max_m) ||
+        !isfinite(p->following_error_max_m * p->counts_per_m))
+        return gc_errf(err, err_len, "canbus: following_error_max_m must be finite and > 0"), -EINVAL;
+    int rc = gc_cia402_scale_init(&bus->scale, p->position_offset_m, p->counts_per_m, err, err_len);
+    if (rc)
+        return rc;
+    bus->p = *p;
+    if (p->write_limits) {
+        int32_t a, b;
+        const double window = fabs(p->following_error_max_m * p->counts_per_m);
+        if (gc_cia402_leg_to_counts(&bus->scale, p->leg_min_m, &a) != 0 ||
+            gc_cia402_leg_to_counts(&bus->scale, p->leg_max_m, &b) != 0 || !(p->leg_max_m > p->leg_min_m) ||
+            !(window >= 1.0 && window < 4294967295.0))
+            return gc_errf(err, err_len,
+                           "canbus: the stroke [%g, %g] m or the following window %g counts does not fit the drives' "
+                           "0x607D / 0x6065",
+                           p->leg_min_m, p->leg_max_m, window),
+                   -EINVAL;
+        bus->limit_min = a < b ? a : b; /* counts_per_m may be negative */
+        bus->limit_max = a < b ? b : a;
+        bus->window = (uint32_t)lround(window);
+    }
+    if (bus->p.boot_timeout_ms == 0)
+        bus->p.boot_timeout_ms = 1000;
+    if (bus->p.tpdo_miss_max == 0)
+        bus->p.tpdo_miss_max = 10;
+    bus->tp = t;
+    rc = gc_sdo_init(&bus->sdo, t, p->node_ids, GC_CANBUS_NODES, p->sdo_timeout_ms, err, err_len);
+    if (rc)
+        return rc;
+    rc = gc_co_hb_init(&bus->hb, p->node_ids, GC_CANBUS_NODES, p->heartbeat_timeout_ms, 0, err, err_len);
+    if (rc)
+        return rc;
+    gc_canbus_restart(bus);
+    return 0;
+}
+
+void gc_canbus_restart(gc_canbus *bus)
+{
+    bus->phase = GC_CANBUS_RESET;
+    bus->attempt = 1;
+    bus->msg[0] = '\0';
+    bus->busoff_pending = 0;
+    for (int i = 0; i < GC_CANBUS_NODES; i++)
+        bus->n[i].emcy = 0;
+    nodes_reset(bus);
+}
+
+static int node_index(const gc_canbus *bus, uint8_t id)
+{
+    for (int i = 0; i < GC_CANBUS_NODES; i++)
+        if (bus->p.node_ids[i] == id)
+            return i;
+    return -1;
+}
+
+static int send(gc_canbus *bus, const gc_can_frame *f)
+{
+    const int rc = gc_can_send(bus->tp, f);
+    if (rc == 0)
+        bus->tx_this++;
+    else if (rc == GC_CAN_DROPPED)
+        bus->tx_dropped++;
+    return rc;
+}
+
+/* A start-up attempt failed: keep the first message, retry from RESET or stop in ERROR. */
+static void startup_failed(gc_canbus *bus, const char *why)
+{
+    if (bus->msg[0] == '\0')
+        snprintf(bus->msg, sizeof bus->msg, "CAN start-up (attempt %u of %u): %s", bus->attempt,
+                 bus->p.startup_retries + 1u, why);
+    for (int i = 0; i < GC_CANBUS_NODES; i++)
+        gc_sdo_clear(&bus->sdo, bus->p.node_ids[i]);
+    if (bus->attempt <= bus->p.startup_retries) {
+        bus->attempt++;
+        bus->phase = GC_CANBUS_RESET;
+    } else {
+        bus->phase = GC_CANBUS_ERROR;
+    }
+}
+
+static void route(gc_canbus *bus, const gc_can_frame *f, uint64_t now_us)
+{
+    if (f->flags & GC_CAN_FLAG_ERR) {
+        if (f->err_class & GC_CAN_ERR_BUSOFF) {
+            bus->busoff_pending = ALL_NODES;
+            bus->busoff_cycle = bus->cycles;
+        }
+        return;
+    }
+    uint8_t id;
+    const gc_co_kind k = gc_co_classify(f, &id);
+    const int i = node_index(bus, id);
+    if (i < 0) {
+        bus->rx_ignored++;
+        return;
+    }
+    gc_canbus_node *n = &bus->n[i];
+    switch (k) {
+    case GC_CO_TPDO1: {
+        gc_co_tpdo1 t;
+        if (gc_co_decode_tpdo1(f, &t) != 0) {
+            bus->rx_ignored++;
+            return;
+        }
+        n->statusword = t.statusword;
+        n->actual = t.position_counts;
+        n->have_tpdo = 1;
+        n->tpdo_fresh = 1;
+        if (bus->cycles > bus->busoff_cycle)
+            bus->busoff_pending &= ~(1u << i);
+        return;
+    }
+    case GC_CO_SDO_RESPONSE:
+        if (!gc_sdo_rx(&bus->sdo, f, now_us))
+            bus->rx_ignored++;
+        return;
+    case GC_CO_HEARTBEAT: {
+        uint8_t st;
+        if (gc_co_decode_heartbeat(f, &id, &st) != 0) {
+            bus->rx_ignored++;
+            return;
+        }
+        (void)gc_co_hb_rx(&bus->hb, f, now_us);
+        if (bus->phase == GC_CANBUS_BOOT && (st == GC_CO_HB_BOOTUP || st == GC_CO_HB_PREOP))
+            n->booted = 1;
+        if (bus->phase == GC_CANBUS_RUNNING) {
+            if (st == GC_CO_HB_OPERATIONAL) {
+                n->hb_op_seen = 1;
+                n->nmt_bad = 0;
+            } else if (n->hb_op_seen || st == GC_CO_HB_BOOTUP) {
+                n->nmt_bad = 1; /* left operational, or reset */
+            }
+        }
+        return;
+    }
+    case GC_CO_EMCY: {
+        gc_co_emcy e;
+        if (gc_co_decode_emcy(f, &e) != 0) {
+            bus->rx_ignored++;
+            return;
+        }
+        n->emcy = e.code;
+        return;
+    }
+    default:
+        bus->rx_ignored++;
+        return;
+    }
+}
+
+static void phase_step(gc_canbus *bus, uint64_t now_us)
+{
+    gc_can_frame f;
+    char why[224];
+    switch (bus->phase) {
+    case GC_CANBUS_RESET:
+        (void)gc_co_nmt(&f, GC_CO_NMT_RESET_COMM, 0);
+        if (send(bus, &f) == 0) { /* dropped: again next cycle */
+            nodes_reset(bus);
+            bus->deadline_us = now_us + (uint64_t)bus->p.boot_timeout_ms * 1000u;
+            bus->phase = GC_CANBUS_BOOT;
+        }
+        return;
+    case GC_CANBUS_BOOT: {
+        int missing = -1;
+        for (int i = 0; i < GC_CANBUS_NODES && missing < 0; i++)
+            if (!bus->n[i].booted)
+                missing = i;
+        if (missing < 0) {
+            gc_co_csp_params cp = {bus->p.sync_period_us, bus->p.heartbeat_producer_ms, bus->p.write_sync_period,
+                                   bus->p.write_limits, bus->limit_min, bus->limit_max, bus->window};
+            for (int i = 0; i < GC_CANBUS_NODES; i++) {
+                gc_sdo_clear(&bus->sdo, bus->p.node_ids[i]);
+                if (gc_co_csp_startup(&bus->sdo, bus->p.node_ids[i], &cp, why, sizeof why) != 0) {
+                    startup_failed(bus, why);
+                    return;
+                }
+            }
+            bus->polled = 0;
+            bus->phase = GC_CANBUS_CONFIG;
+            /* fall through to the first poll below */
+        } else {
+            if (now_us >= bus->deadline_us) {
+                snprintf(why, sizeof why, "node %u: no boot-up within %u ms of NMT reset communication",
+                         (unsigned)bus->p.node_ids[missing], (unsigned)bus->p.boot_timeout_ms);
+                startup_failed(bus, why);
+            }
+            return;
+        }
+    }
+    /* fall through */
+    case GC_CANBUS_CONFIG: {
+        const int r = gc_sdo_result(&bus->sdo, why, sizeof why);
+        if (r < 0) {
+            startup_failed(bus, why);
+            return;
+        }
+        if (r == 0) {
+            bus->phase = GC_CANBUS_START;
+            /* fall through: NMT start in this cycle */
+        } else {
+            if (!bus->polled || bus->p.sdo_poll_interval_us == 0 ||
+                now_us - bus->last_poll_us >= bus->p.sdo_poll_interval_us) {
+                const unsigned before = (unsigned)bus->tp->counters.tx_frames;
+                const uint64_t drop_before = bus->tp->counters.tx_dropped;
+                (void)gc_sdo_poll(&bus->sdo, now_us);
+                bus->tx_this += (unsigned)bus->tp->counters.tx_frames - before;
+                bus->tx_dropped += bus->tp->counters.tx_dropped - drop_before;
+                bus->last_poll_us = now_us;
+                bus->polled = 1;
+                /* a failure found by this poll (timeout) is reported at the next cycle */
+            }
+            return;
+        }
+    }
+    /* fall through */
+    case GC_CANBUS_START:
+        (void)gc_co_nmt(&f, GC_CO_NMT_START, 0);
+        if (send(bus, &f) == 0) {
+            char e[8];
+            (void)gc_co_hb_init(&bus->hb, bus->p.node_ids, GC_CANBUS_NODES, bus->p.heartbeat_timeout_ms, now_us, e,
+                                sizeof e);
+            nodes_reset(bus);
+            bus->phase = GC_CANBUS_RUNNING; /* cyclic frames from the next cycle */
+        } else {
+            bus->phase = GC_CANBUS_START;
+        }
+        return;
+    case GC_CANBUS_RUNNING:
+    case GC_CANBUS_ERROR:
+        return;
+    }
+}
+
+static int32_t iabs_diff(int32_t a, int32_t b)
+{
+    const int64_t d = (int64_t)a - (int64_t)b;
+    const int64_t m = d < 0 ? -d : d;
+    return m > INT32_MAX ? INT32_MAX : (int32_t)m;
+}
+
+static int drive_ready(const gc_canbus_node *n)
+{
+    /* statusword bit 12 ("drive follows the command value" in CSP) is not required: not every drive
+     * sets it (REFERENCE 7 lists the states without it); bit 13, a following error, is a fault */
+    return n->have_tpdo && gc_cia402_decode(n->statusword) == GC_402_OPERATION_ENABLED &&
+           !(n->statusword & GC_402_SW_CSP_FOLLOW_ERR);
+}
+
+static void running(gc_canbus *bus, int enable, const double *legs_m, gc_canbus_status *st)
+{
+    const double lim = fabs(bus->p.following_error_max_m * bus->p.counts_per_m);
+    const int32_t max_counts = lim >= (double)INT32_MAX ? INT32_MAX : (int32_t)lim;
+    int all_ready = 1;
+    for (int i = 0; i < GC_CANBUS_NODES; i++)
+        all_ready &= drive_ready(&bus->n[i]);
+    bus->ready = all_ready;
+    /* engaged: every drive was ready together with enable; it stays while enable and legs do, so when
+     * one drive drops out (a fault) the others keep following the commanded legs (the park ramp) and
+     * never fall back to an old hold position */
+    if (!enable || !legs_m)
+        bus->engaged = 0;
+    else if (all_ready)
+        bus->engaged = 1;
+    const int tracking = bus->engaged;
+    uint16_t cw[GC_CANBUS_NODES];
+    int32_t tg[GC_CANBUS_NODES];
+    for (int i = 0; i < GC_CANBUS_NODES; i++) {
+        gc_canbus_node *n = &bus->n[i];
+        /* TPDO supervision (only once the node has sent one) */
+        if (n->have_tpdo && !n->tpdo_fresh)
+            n->tpdo_missed++;
+        else
+            n->tpdo_missed = 0;
+        const gc_cia402_state s = gc_cia402_decode(n->statusword);
+        /* following error against the target this actual answers to */
+        n->follow_err = 0;
+        if (s == GC_402_OPERATION_ENABLED && n->tpdo_fresh && iabs_diff(n->actual, n->sent_hist[1]) > max_counts)
+            n->follow_err = 1;
+        /* GC_CANBUS_ENABLE_KEEP: a drive in fault stays in fault (no fault reset without the host) */
+        const int faulted = s == GC_402_FAULT || s == GC_402_FAULT_REACTION_ACTIVE;
+        const int on = enable == GC_CANBUS_ENABLE || (enable == GC_CANBUS_ENABLE_KEEP && !faulted);
+        gc_cia402_set_target(&n->drv, on ? GC_402_TARGET_ENABLED : GC_402_TARGET_DISABLED);
+        cw[i] = gc_cia402_step(&n->drv, n->statusword);
+        if (s != GC_402_OPERATION_ENABLED)
+            n->hold = n->actual;
+        int32_t t = n->hold;
+        if (tracking && s == GC_402_OPERATION_ENABLED) {
+            t = n->target; /* a non-finite leg keeps the previous target */
+            int32_t c = t;
+            if (gc_cia402_leg_to_counts(&bus->scale, legs_m[i], &c) >= 0) {
+                if (iabs_diff(c, n->actual) > max_counts)
+                    n->follow_err = 1; /* a jump: not sent */
+                else
+                    t = c;
+            }
+            n->hold = t; /* should tracking stop, the drive holds where it was sent last */
+        }
+        tg[i] = t;
+        n->target = t;
+        n->sent_hist[1] = n->sent_hist[0];
+        n->sent_hist[0] = t;
+    }
+    /* a node gets RPDO1s only once its TPDO1 told where it is: never a target made up before that (a
+     * drive still in Operation enabled across a communication reset would follow it) */
+    uint8_t ids[GC_CANBUS_NODES];
+    uint16_t cw_s[GC_CANBUS_NODES];
+    int32_t tg_s[GC_CANBUS_NODES];
+    int n_send = 0;
+    for (int i = 0; i < GC_CANBUS_NODES; i++)
+        if (bus->n[i].have_tpdo) {
+            ids[n_send] = bus->p.node_ids[i];
+            cw_s[n_send] = cw[i];
+            tg_s[n_send++] = tg[i];
+        }
+    const uint64_t before = bus->tp->counters.tx_frames, drop_before = bus->tp->counters.tx_dropped;
+    (void)gc_co_send_cycle(bus->tp, ids, n_send, cw_s, tg_s);
+    bus->tx_this += (unsigned)(bus->tp->counters.tx_frames - before);
+    bus->tx_dropped += bus->tp->counters.tx_dropped - drop_before;
+    if (st) {
+        st->tracking = tracking && all_ready;
+        memcpy(st->controlword, cw, sizeof cw);
+        memcpy(st->target_counts, tg, sizeof tg);
+    }
+}
+
+int gc_canbus_cycle(gc_canbus *bus, uint64_t now_us, int enable, const double legs_m[GC_CANBUS_NODES],
+                    gc_canbus_status *st)
+{
+    if (!bus)
+        return -EINVAL;
+    bus->cycles++;
+    bus->tx_this = 0;
+    for (int i = 0; i < GC_CANBUS_NODES; i++)
+        bus->n[i].tpdo_fresh = 0;
+
+    /* 1. drain, bounded */
+    unsigned rx = 0;
+    gc_can_frame f;
+    while (rx < GC_CANBUS_RX_PER_CYCLE) {
+        const int rc = gc_can_recv(bus->tp, &f);
+        if (rc != 1)
+            break;
+        rx++;
+        route(bus, &f, now_us);
+    }
+    if (rx == GC_CANBUS_RX_PER_CYCLE)
+        bus->rx_backlog_cycles++; /* possibly more waiting: next cycle */
+
+    if (st) {
+        memset(st, 0, sizeof *st);
+    }
+
+    /* 2. phases; 3. the cyclic frames */
+    const gc_canbus_phase ph = bus->phase;
+    if (ph != GC_CANBUS_RUNNING)
+        phase_step(bus, now_us);
+    else
+        running(bus, enable, legs_m, st);
+    if (bus->phase != GC_CANBUS_RUNNING)
+        bus->ready = bus->engaged = 0;
+
+    /* faults */
+    uint32_t f_sw = 0, f_emcy = 0, f_nmt = 0, f_follow = 0, f_tpdo = 0, f_hb = 0, f_bo = 0;
+    if (bus->phase == GC_CANBUS_RUNNING && ph == GC_CANBUS_RUNNING)
+        f_hb = gc_co_hb_check(&bus->hb, now_us) & ALL_NODES;
+    for (int i = 0; i < GC_CANBUS_NODES; i++) {
+        const gc_canbus_node *n = &bus->n[i];
+        const uint32_t b = 1u << i;
+        if (n->have_tpdo) {
+            const gc_cia402_state s = gc_cia402_decode(n->statusword);
+            if (s == GC_402_FAULT || s == GC_402_FAULT_REACTION_ACTIVE ||
+                (s == GC_402_OPERATION_ENABLED && (n->statusword & GC_402_SW_CSP_FOLLOW_ERR)))
+                f_sw |= b;
+        }
+        if (n->emcy)
+            f_emcy |= b;
+        if (n->nmt_bad)
+            f_nmt |= b;
+        if (n->follow_err)
+            f_follow |= b;
+        if (n->tpdo_missed > bus->p.tpdo_miss_max)
+            f_tpdo |= b;
+    }
+    if (bus->busoff_pending)
+        f_bo = ALL_NODES;
+
+    if (st) {
+        st->phase = bus->phase;
+        st->drives_ready = bus->ready;
+        st->fault_statusword = f_sw;
+        st->fault_emcy = f_emcy;
+        st->fault_heartbeat = f_hb;
+        st->fault_nmt = f_nmt;
+        st->fault_following = f_follow;
+        st->fault_tpdo = f_tpdo;
+        st->fault_busoff = f_bo;
+        st->drive_faults = f_sw | f_emcy | f_hb | f_nmt | f_follow | f_tpdo | f_bo;
+        for (int i = 0; i < GC_CANBUS_NODES; i++) {
+            const gc_canbus_node *n = &bus->n[i];
+            st->emcy_code[i] = n->emcy;
+            st->statusword[i] = n->statusword;
+            st->actual_counts[i] = n->actual;
+            if (n->have_tpdo) {
+                st->have_actual |= 1u << i;
+                st->legs_actual_m[i] = gc_cia402_counts_to_leg(&bus->scale, n->actual);
+            }
+        }
+        st->message = bus->msg;
+        st->attempt = bus->attempt;
+        st->rx_frames = rx;
+        st->tx_frames = bus->tx_this;
+        st->cycles = bus->cycles;
+        st->tx_dropped = bus->tx_dropped;
+        st->rx_overflow = bus->tp->counters.rx_overflow;
+        st->rx_backlog_cycles = bus->rx_backlog_cycles;
+        st->rx_ignored = bus->rx_ignored + bus->sdo.stray;
+    }
+    return 0;
+}

@@ -1,0 +1,292 @@
+/* gc_canopen: the CANopen master subset for six CiA 402 drives in cyclic synchronous position (CSP).
+ *
+ * Frames (REFERENCE 7; node id 1..127, all multi-byte fields little-endian):
+ *   NMT       0x000      [command, node (0 = all)], DLC 2
+ *   SYNC      0x080      DLC 0
+ *   EMCY      0x080+id   [error code u16, error register u8, vendor 5 bytes], DLC 8
+ *   TPDO1     0x180+id   [statusword u16, position actual i32], DLC 6 (drive -> master, every SYNC)
+ *   RPDO1     0x200+id   [controlword u16, target position i32], DLC 6 (master -> drive)
+ *   SDO       0x600+id request, 0x580+id response (expedited only), DLC 8
+ *   heartbeat 0x700+id   [state], DLC 1
+ * Synchronous RPDOs take effect at the next SYNC: each cycle sends SYNC first, then the RPDOs
+ * (gc_co_send_cycle).
+ *
+ * Time is passed in by the caller as a monotonic microsecond count (now_us), so nothing here reads a
+ * clock and the tests are deterministic. Nothing allocates, blocks or prints; all state lives in
+ * caller-provided structs sized at compile time. Errors are negative errno values with a message.
+ */
+#ifndef GC_CANOPEN_H
+#define GC_CANOPEN_H
+
+#include <errno.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "drives/gc_can.h"
+
+#define GC_CO_MAX_NODES 16 /* drives one client / consumer handles */
+
+/* COB-ID function codes */
+#define GC_CO_COB_NMT 0x000u
+#define GC_CO_COB_SYNC 0x080u
+#define GC_CO_COB_EMCY 0x080u
+#define GC_CO_COB_TPDO1 0x180u
+#define GC_CO_COB_RPDO1 0x200u
+#define GC_CO_COB_SDO_RESP 0x580u
+#define GC_CO_COB_SDO_REQ 0x600u
+#define GC_CO_COB_HEARTBEAT 0x700u
+
+/* NMT commands */
+#define GC_CO_NMT_START 0x01u
+#define GC_CO_NMT_STOP 0x02u
+#define GC_CO_NMT_PREOP 0x80u
+#define GC_CO_NMT_RESET_NODE 0x81u
+#define GC_CO_NMT_RESET_COMM 0x82u
+
+/* Heartbeat (NMT) states */
+#define GC_CO_HB_BOOTUP 0x00u
+#define GC_CO_HB_STOPPED 0x04u
+#define GC_CO_HB_OPERATIONAL 0x05u
+#define GC_CO_HB_PREOP 0x7Fu
+
+/* What a received frame is (gc_co_classify). */
+typedef enum gc_co_kind {
+    GC_CO_OTHER = 0,    /* not one of the below (or an error frame) */
+    GC_CO_NMT,          /* 0x000 */
+    GC_CO_SYNC,         /* 0x080 */
+    GC_CO_EMCY,         /* 0x081..0x0FF */
+    GC_CO_TPDO1,        /* 0x181..0x1FF */
+    GC_CO_RPDO1,        /* 0x201..0x27F */
+    GC_CO_SDO_RESPONSE, /* 0x581..0x5FF */
+    GC_CO_SDO_REQUEST,  /* 0x601..0x67F */
+    GC_CO_HEARTBEAT     /* 0x701..0x77F */
+} gc_co_kind;
+
+/* Classifies f by COB-ID and writes the node id (0 for NMT, SYNC and OTHER) when node is not NULL. */
+gc_co_kind gc_co_classify(const gc_can_frame *f, uint8_t *node);
+
+/* ---- Encoding (master -> drives). Each returns 0, or -EINVAL for a node id / command out of range. */
+
+/* NMT command cmd (GC_CO_NMT_*) to node 1..127, or 0 for all nodes. */
+int gc_co_nmt(gc_can_frame *f, uint8_t cmd, uint8_t node);
+/* SYNC: 0x080, DLC 0. */
+void gc_co_sync(gc_can_frame *f);
+/* RPDO1 of node 1..127: controlword and target position (counts), DLC 6. */
+int gc_co_rpdo1(gc_can_frame *f, uint8_t node, uint16_t controlword, int32_t target_counts);
+
+/* ---- Decoding (drives -> master). Each returns 0, or -EBADMSG when f is not that frame (wrong COB-ID
+ * range, DLC or an error frame). */
+
+typedef struct gc_co_tpdo1 {
+    uint8_t node;
+    uint16_t statusword;
+    int32_t position_counts; /* position actual value 0x6064, counts */
+} gc_co_tpdo1;
+int gc_co_decode_tpdo1(const gc_can_frame *f, gc_co_tpdo1 *out);
+
+typedef struct gc_co_emcy {
+    uint8_t node;
+    uint16_t code;     /* 0x0000 = error reset / no error */
+    uint8_t reg;       /* error register 0x1001 */
+    uint8_t vendor[5]; /* manufacturer-specific bytes */
+} gc_co_emcy;
+/* Accepts DLC 3..8 (missing vendor bytes read as 0). */
+int gc_co_decode_emcy(const gc_can_frame *f, gc_co_emcy *out);
+/* Meaning of an EMCY error code: the codes of REFERENCE 7 exactly, otherwise the code's class
+ * ("current", "voltage", "temperature", "communication", ...). Never NULL. */
+const char *gc_co_emcy_text(uint16_t code);
+
+int gc_co_decode_heartbeat(const gc_can_frame *f, uint8_t *node, uint8_t *state);
+/* "boot-up", "stopped", "operational", "pre-operational" or "unknown". */
+const char *gc_co_nmt_state_text(uint8_t state);
+
+/* ---- Heartbeat consumer ---- */
+
+typedef struct gc_co_hb_node {
+    uint8_t id;
+    uint8_t state;      /* last heartbeat state; GC_CO_HB_BOOTUP until one is seen */
+    uint8_t seen;       /* at least one heartbeat since init */
+    uint8_t timed_out;  /* latched by gc_co_hb_check until the next heartbeat */
+    uint64_t last_us;   /* time of the last heartbeat (or of init), us */
+    uint32_t bootups;   /* boot-up messages seen (a boot-up after init means the node reset) */
+    uint32_t timeouts;  /* times a timeout was detected */
+} gc_co_hb_node;
+
+typedef struct gc_co_hb {
+    int n;
+    uint64_t timeout_us;
+    gc_co_hb_node node[GC_CO_MAX_NODES];
+} gc_co_hb;
+
+/* Watches node_ids[0..n-1] with a consumer timeout (ms; typically 1.5..2x the producer time). A node
+ * never heard from times out timeout_ms after start_us. Returns 0 or -EINVAL with a message. */
+int gc_co_hb_init(gc_co_hb *hb, const uint8_t *node_ids, int n, uint32_t timeout_ms, uint64_t start_us,
+                  char *err, size_t err_len);
+/* Feeds a received frame: returns 1 when it was the heartbeat of a watched node (recorded), else 0. */
+int gc_co_hb_rx(gc_co_hb *hb, const gc_can_frame *f, uint64_t now_us);
+/* Bit i set when node[i] (the i-th of node_ids) has sent no heartbeat for longer than the timeout. */
+uint32_t gc_co_hb_check(gc_co_hb *hb, uint64_t now_us);
+
+/* ---- Expedited SDO client (non-blocking) ----
+ *
+ * Each node has a queue of requests, worked through one at a time (one SDO channel per node); nodes
+ * run in parallel. gc_sdo_poll sends the next request of each idle node and checks timeouts;
+ * gc_sdo_rx takes the responses. A request the transport dropped is sent again at the next poll; its
+ * timeout runs from the send that succeeded. On an abort, a timeout (then the client also sends an
+ * abort 0x05040000 to the drive), a protocol error or a verify mismatch the node stops in error with a
+ * message naming the node, index:subindex, the object and the cause; its remaining requests are
+ * discarded until gc_sdo_clear. */
+
+#define GC_SDO_QUEUE 32 /* requests per node */
+
+/* Error codes (besides -EINVAL for bad arguments, -ENOSPC for a full queue, -EBUSY for a node in error) */
+#define GC_SDO_EABORT (-ECONNABORTED) /* the drive aborted the transfer */
+#define GC_SDO_ETIMEOUT (-ETIMEDOUT)  /* no response in time */
+#define GC_SDO_EPROTO (-EPROTO)       /* unexpected response (command byte, index echo, segmented) */
+#define GC_SDO_EMISMATCH (-ERANGE)    /* a verified object holds another value */
+
+typedef enum gc_sdo_op {
+    GC_SDO_WRITE = 0, /* expedited download of size 1, 2 or 4 bytes: 0x2F / 0x2B / 0x23 */
+    GC_SDO_READ,      /* expedited upload 0x40; the value goes to *dest (if not NULL) */
+    GC_SDO_VERIFY     /* upload and check (value & mask) == (expected & mask) */
+} gc_sdo_op;
+
+typedef struct gc_sdo_req {
+    uint8_t op;         /* gc_sdo_op */
+    uint8_t size;       /* WRITE: 1, 2 or 4 bytes */
+    uint16_t index;
+    uint8_t sub;
+    uint32_t value;     /* WRITE: value (two's complement for signed); VERIFY: expected */
+    uint32_t mask;      /* VERIFY: bits compared */
+    uint32_t *dest;     /* READ: where the value goes (may be NULL) */
+    const char *what;   /* object name for messages (a string literal), may be NULL */
+} gc_sdo_req;
+
+typedef enum gc_sdo_state { GC_SDO_IDLE = 0, GC_SDO_BUSY = 1 } gc_sdo_state;
+
+typedef struct gc_sdo_node {
+    uint8_t id;
+    gc_sdo_req q[GC_SDO_QUEUE];
+    unsigned head, count;  /* queue; q[head] is the current request while count > 0 */
+    uint8_t in_flight;     /* q[head] was sent and waits for its response */
+    uint64_t sent_us;      /* when it was sent */
+    int error;             /* 0, or the negative code of the failure */
+    uint32_t abort_code;   /* the drive's (or our) abort code when error == GC_SDO_EABORT / ETIMEOUT */
+    uint32_t completed;    /* requests completed since init / clear */
+    char msg[256];         /* message of the failure */
+} gc_sdo_node;
+
+typedef struct gc_sdo_client {
+    gc_can_transport *tp;
+    uint64_t timeout_us;
+    int n;
+    gc_sdo_node node[GC_CO_MAX_NODES];
+    uint64_t stray; /* responses that matched no outstanding request */
+} gc_sdo_client;
+
+/* Client for node_ids[0..n-1] on tp with a per-request timeout (ms). Returns 0 or -EINVAL. */
+int gc_sdo_init(gc_sdo_client *c, gc_can_transport *tp, const uint8_t *node_ids, int n, uint32_t timeout_ms,
+                char *err, size_t err_len);
+/* Queues a request for node (a node id given to init). Returns 0, or -EINVAL, -ENOSPC, -EBUSY (the
+ * node is in error: gc_sdo_clear it first) with a message. */
+int gc_sdo_queue(gc_sdo_client *c, uint8_t node, const gc_sdo_req *r, char *err, size_t err_len);
+/* Convenience forms of gc_sdo_queue (what = NULL). */
+int gc_sdo_write(gc_sdo_client *c, uint8_t node, uint16_t index, uint8_t sub, uint8_t size, uint32_t value,
+                 char *err, size_t err_len);
+int gc_sdo_read(gc_sdo_client *c, uint8_t node, uint16_t index, uint8_t sub, uint32_t *dest, char *err,
+                size_t err_len);
+int gc_sdo_verify(gc_sdo_client *c, uint8_t node, uint16_t index, uint8_t sub, uint32_t expected, uint32_t mask,
+                  char *err, size_t err_len);
+/* Sends what is due and checks timeouts. Returns the number of nodes with requests left (0 when all
+ * are done or in error); never blocks. */
+int gc_sdo_poll(gc_sdo_client *c, uint64_t now_us);
+/* Feeds a received frame: 1 when it was an SDO response from a client node (consumed), else 0.
+ * now_us is taken for symmetry with gc_sdo_poll (timeouts are checked there). */
+int gc_sdo_rx(gc_sdo_client *c, const gc_can_frame *f, uint64_t now_us);
+/* A node's state: GC_SDO_IDLE (queue done), GC_SDO_BUSY, or its negative error code; *msg (if not
+ * NULL) gets the message ("" when no error). -EINVAL for an unknown node. */
+int gc_sdo_status(const gc_sdo_client *c, uint8_t node, const char **msg);
+/* All nodes: 0 when every queue is done, 1 while any is busy (and none failed), or the first failed
+ * node's error code with its message copied to err. */
+int gc_sdo_result(const gc_sdo_client *c, char *err, size_t err_len);
+/* Empties a node's queue and clears its error (a response still on the bus will count as stray). */
+void gc_sdo_clear(gc_sdo_client *c, uint8_t node);
+
+/* Frame of an expedited SDO request (exposed for tests and tools): download of size 1/2/4 bytes
+ * (0x2F/0x2B/0x23, data little-endian, unused bytes 0), upload (0x40), or abort (0x80 + code). */
+int gc_sdo_encode_download(gc_can_frame *f, uint8_t node, uint16_t index, uint8_t sub, uint8_t size,
+                           uint32_t value);
+int gc_sdo_encode_upload(gc_can_frame *f, uint8_t node, uint16_t index, uint8_t sub);
+int gc_sdo_encode_abort(gc_can_frame *f, uint8_t node, uint16_t index, uint8_t sub, uint32_t abort_code);
+/* Meaning of an SDO abort code (CiA 301's common codes), or "unknown abort code". Never NULL. */
+const char *gc_sdo_abort_text(uint32_t abort_code);
+
+/* ---- CSP start-up sequence ---- */
+
+typedef struct gc_co_csp_params {
+    uint32_t sync_period_us;      /* SYNC cycle, us (2000 at 500 Hz) */
+    uint16_t heartbeat_ms;        /* producer heartbeat 0x1017, ms (0 = off) */
+    int write_sync_period;        /* also write 0x1006 = sync_period_us (for drives that check SYNC) */
+    int write_limits;             /* also write the drive's own protections (below) */
+    int32_t position_min_counts;  /* 0x607D:01 software position limit min, counts (< max) */
+    int32_t position_max_counts;  /* 0x607D:02 software position limit max, counts */
+    uint32_t following_window_counts; /* 0x6065:00 following error window, counts (> 0) */
+} gc_co_csp_params;
+
+/* Interpolation period 0x60C2 for a period in us: mantissa sub1 (1..255) and exponent sub2 (-6..0)
+ * with mantissa * 10^exponent s exact, the largest exponent that fits (2000 us -> 2, -3). Returns 0 or
+ * -EINVAL when no exact pair exists. */
+int gc_co_interp_period(uint32_t period_us, uint8_t *mantissa, int8_t *exponent);
+
+/* Queues the start-up of one CSP drive (in NMT pre-operational), in this order:
+ *   0x6060:00 = 8 (modes of operation: CSP, 1 byte)
+ *   0x60C2:01 = mantissa, 0x60C2:02 = exponent (interpolation period, 1 byte each)
+ *   [0x1006:00 = sync_period_us (4 bytes), if write_sync_period]
+ *   0x1017:00 = heartbeat_ms (2 bytes)
+ *   [0x607D:01 = position_min_counts, 0x607D:02 = position_max_counts (4 bytes each: the drive itself
+ *    never goes outside the stroke), 0x6065:00 = following_window_counts (4 bytes: the drive faults
+ *    on a larger following error), if write_limits]
+ *   verify 0x1600:00 = 2, :01 = 0x60400010, :02 = 0x607A0020   (RPDO1: controlword, target position)
+ *   verify 0x1400:01 = 0x200+id (bit 30 ignored, bit 31 clear: PDO valid), 0x1400:02 = 1
+ *   verify 0x1A00:00 = 2, :01 = 0x60410010, :02 = 0x60640020   (TPDO1: statusword, position actual)
+ *   verify 0x1800:01 = 0x180+id (bit 30 ignored, bit 31 clear), 0x1800:02 = 1 (every SYNC)
+ * The mapping is checked, not written: a drive mapped otherwise fails with a message naming the entry.
+ * Returns 0, or a negative code with a message (bad parameters, queue full). */
+int gc_co_csp_startup(gc_sdo_client *c, uint8_t node, const gc_co_csp_params *p, char *err, size_t err_len);
+#define GC_CO_CSP_STARTUP_REQUESTS 14 /* requests queued without 0x1006 and the limits (+1, +3) */
+
+/* ---- The cyclic frames ---- */
+
+/* One cycle's frames, in order: SYNC, then RPDO1 of each node (n of them; controlword[i] and
+ * target_counts[i] for node_ids[i]). Every frame is attempted. Returns the number of frames dropped
+ * (0 = all queued), or the first negative error from the transport (the others are still attempted). */
+int gc_co_send_cycle(gc_can_transport *tp, const uint8_t *node_ids, int n, const uint16_t *controlword,
+                     const int32_t *target_counts);
+
+/* ---- Bus load (classic CAN, 11-bit identifiers) ----
+ * A frame with n data bytes is 47 + 8 n bits nominal (with the 3-bit interframe space) plus at most
+ * floor((34 + 8 n - 1) / 4) stuff bits. */
+unsigned gc_co_frame_bits(unsigned n_bytes);       /* nominal */
+unsigned gc_co_frame_bits_worst(unsigned n_bytes); /* with the worst-case stuff bits */
+
+typedef struct gc_co_busload_cfg {
+    double bitrate_bps;  /* bus bit rate, bit/s (1e6) */
+    double cycle_hz;     /* SYNC / PDO cycle rate, Hz (500) */
+    int nodes;           /* drives (6) */
+    int sync;            /* 1: one SYNC frame (DLC 0) per cycle */
+    int rpdo_bytes;      /* command PDO data bytes per drive and cycle (6; 0 = none) */
+    int tpdo_bytes;      /* feedback PDO data bytes per drive and cycle (6; 0 = no feedback) */
+    double heartbeat_ms; /* producer heartbeat period of each drive, ms (0 = none) */
+} gc_co_busload_cfg;
+
+typedef struct gc_co_busload {
+    double nominal_pct, worst_pct;         /* bus load, % of the bit rate */
+    double nominal_bits_s, worst_bits_s;   /* bits per second */
+    double cycle_bits_nominal, cycle_bits_worst; /* SYNC + PDO bits of one cycle */
+} gc_co_busload;
+
+/* Computes the load. Returns 0 or -EINVAL with a message (non-positive rate, bytes outside 0..8). A
+ * load above 100 % is returned as computed: the caller decides. */
+int gc_co_busload_compute(const gc_co_busload_cfg *cfg, gc_co_busload *out, char *err, size_t err_len);
+
+#endif

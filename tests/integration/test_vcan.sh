@@ -1,0 +1,205 @@
+#!/bin/sh
+# The vcan integration tests (issue 5): the plugin, flown by gustcue-host with [can] enabled on a
+# virtual CAN interface, against six emulated CiA 402 CSP drives (tools/gustcue_drives.py), the bus
+# recorded with candump and checked by tools/gustcue-canlog verify, tools/canopen_check.py replay and
+# tests/integration/vcan/vcan_check.py: start-up, the enable sequence, SYNC timing, one RPDO1 per drive and cycle
+# carrying the host's legs, the engage ramp, faults (heartbeat loss, EMCY, drive fault, bus-off) ->
+# PARKING -> FAULT with the right bits, the host watchdog -> PARKED, recovery on the host's RESET,
+# destroy parking and disabling. The scenarios are in tests/integration/vcan/scenarios.sh. TAP: "ok N - name" /
+# "not ok N - name"; run from the top of the source tree by tests/run-tests.sh.
+#
+# Where: natively when this kernel can make a vcan interface (`ip link add ... type vcan`, as root; a
+# private one per run) or has vcan0 up already; otherwise inside a QEMU VM with Debian's kernel
+# (tests/integration/vm/run-in-vm.sh: TCG, slow; the first run installs qemu, busybox-static, can-utils with apt
+# and downloads the kernel, ~70 MB). Under TCG the scenarios run at [motion] rate_hz = 50 with
+# [can] sync_period_us = 20000: six python drives in one process cannot keep up with more there
+# (measured at 100 Hz: 20 cycles behind, heartbeats missing for 1.6 s), the SYNC jitter bound is
+# loosened (vcan_check.py --vm) and so is the plugin's own timing supervision ([can]
+# heartbeat_timeout_ms, following_error_max_m, tpdo_miss_max; why: see below). Natively they run at
+# the shipped 500 Hz with verify's 10 % bound and the shipped supervision. Skips (loudly) only when
+# neither is possible, or without the python-can/canopen venv (tests/can-venv.sh, shared with
+# test_can_tools.sh). The VM run takes about 2 minutes (six scenarios, 72 s of flight).
+#
+# Environment: BUILD (default build), PYTHON, GUSTCUE_VCAN_PATH (native or vm: force one),
+# GUSTCUE_VM_TIMEOUT (default here 600 s), VC_RATE (override the rate).
+set -u
+BUILD=${BUILD:-build}
+export BUILD
+VPY=$BUILD/can-venv/bin/python
+SCENARIOS="nominal watchdog heartbeat emcy fault busoff"
+T=$(mktemp -d "${TMPDIR:-/tmp}/gustcue-vcan-test.XXXXXX") || exit 1
+made_if=
+cleanup() {
+    [ -n "$made_if" ] && ip link delete dev "$made_if" 2>/dev/null
+    rm -rf "$T"
+}
+trap cleanup EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
+n=0
+nfail=0
+ok() { n=$((n + 1)); echo "ok $n - $1"; }
+not_ok() { n=$((n + 1)); nfail=$((nfail + 1)); echo "not ok $n - $1"; }
+skip_all() {
+    echo "#"
+    echo "# *** SKIP: vcan integration tests not run: $1 ***"
+    echo "#"
+    n=$((n + 1))
+    echo "ok $n - # SKIP vcan integration tests: $1"
+    echo "1..$n"
+    exit 0
+}
+finish() {
+    echo "1..$n"
+    [ "$nfail" -eq 0 ]
+    exit $?
+}
+
+for f in "$BUILD/gustcue-host" "$BUILD/gustcue.so"; do
+    if [ ! -e "$f" ]; then
+        not_ok "$f is built (make check builds it)"
+        finish
+    fi
+done
+
+# 1. gustcue-host --stall-at (which the watchdog scenario uses), without CAN: the stall takes its
+#    wall-clock time and changes nothing in what the frames compute.
+"$BUILD/gustcue-host" --plugin "$BUILD/gustcue.so" --conf plugin.conf --rate 100 --duration 1 --input 'sine:fz:1:3' \
+    --out "$T/plain.csv" --quiet 2>"$T/plain.err"
+rc1=$?
+t0=$(date +%s.%N)
+"$BUILD/gustcue-host" --plugin "$BUILD/gustcue.so" --conf plugin.conf --rate 100 --duration 1 --input 'sine:fz:1:3' \
+    --stall-at 0.5:0.4 --out "$T/stall.csv" 2>"$T/stall.err"
+rc2=$?
+t1=$(date +%s.%N)
+took=$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.3f", b - a }')
+if [ $rc1 -eq 0 ] && [ $rc2 -eq 0 ] && cmp -s "$T/plain.csv" "$T/stall.csv" &&
+    grep -q 'stall: frame 50 (t_s 0.500000 s) not called for 0\.4' "$T/stall.err" &&
+    awk -v t="$took" 'BEGIN { exit !(t >= 0.4) }'; then
+    ok "gustcue-host --stall-at 0.5:0.4: frame 50 waits 0.4 s (run $took s), the CSV is unchanged"
+else
+    not_ok "gustcue-host --stall-at 0.5:0.4: exits $rc1/$rc2, run $took s, CSV $(cmp "$T/plain.csv" "$T/stall.csv" 2>&1 | head -n 1); $(head -n 2 "$T/stall.err" | tr '\n' ' ')"
+fi
+
+# 2. the venv with python-can (the drives, the recorder's reader) and canopen (the independent check)
+sh tests/can-venv.sh >"$T/venv.out"
+vrc=$?
+grep '^#' "$T/venv.out"
+venv_line=$(grep -v '^#' "$T/venv.out" | tail -n 1)
+[ "$vrc" -eq 77 ] && skip_all "no python-can/canopen venv: $venv_line"
+if [ "$vrc" -ne 0 ]; then
+    not_ok "tests/can-venv.sh exited $vrc: $venv_line"
+    finish
+fi
+ok "$venv_line"
+
+# 3. the path: native vcan, or the VM
+path=${GUSTCUE_VCAN_PATH:-}
+why_native=
+if [ -z "$path" ] || [ "$path" = native ]; then
+    PATH=$PATH:/usr/sbin:/sbin
+    if ! command -v candump >/dev/null 2>&1 || ! command -v cansend >/dev/null 2>&1; then
+        why_native="can-utils (candump, cansend) not installed (tools/install-deps installs it)"
+    elif ip link add dev "gcv$$" type vcan 2>"$T/ip.err" && ip link set "gcv$$" up 2>>"$T/ip.err"; then
+        made_if=gcv$$
+        IF=$made_if
+        path=native
+    elif ip link show dev vcan0 2>/dev/null | grep -q '[<,]UP[,>]' && ip -d link show dev vcan0 | grep -qw vcan; then
+        IF=vcan0
+        path=native
+    else
+        why_native="this kernel cannot make a vcan interface ($(tr '\n' ' ' <"$T/ip.err" | sed 's/ *$//')) and has no vcan0 up"
+        [ "$path" = native ] && { not_ok "native vcan (GUSTCUE_VCAN_PATH=native): $why_native"; finish; }
+        path=vm
+    fi
+fi
+
+VC_OUT=$BUILD/vcan
+rm -rf "$VC_OUT"
+mkdir -p "$VC_OUT"
+# what every line of the run says, without the console's carriage returns and escapes
+ESC=$(printf '\033')
+console_filter() { tr -d '\r' | sed "s/${ESC}\[[0-9;?]*[A-Za-z]//g; s/${ESC}c//g"; }
+
+t_run=$(date +%s)
+if [ "$path" = native ]; then
+    rate=${VC_RATE:-500}
+    ok "vcan path: native ($IF on this kernel), [motion] rate_hz $rate"
+    VC_RATE=$rate VC_IF=$IF VC_PATH=native VC_OUT=$VC_OUT sh tests/integration/vcan/scenarios.sh $SCENARIOS >"$T/run.log" 2>&1
+    src=$?
+    VM_ARG=
+else
+    rate=${VC_RATE:-50}
+    echo "# vcan: $why_native: running the scenarios in a QEMU VM (tests/integration/vm/run-in-vm.sh)"
+    # The VM shares one build tree read-write: the parent of $BUILD when that has the VM's kernel
+    # already (check-asan's build/asan inside build/), so the kernel is not downloaded twice.
+    VMB=$BUILD
+    parent=$(dirname "$BUILD")
+    [ "$parent" != . ] && [ -f "$parent/vm/kernel/.complete" ] && VMB=$parent
+    # The plugin's timing supervision is loosened in the VM, where the python drives fall behind now
+    # and then (TCG): [can] heartbeat_timeout_ms 1000 instead of 250 (they produce heartbeats only
+    # between bursts of frames, and went 600 ms without one while their TPDOs kept coming),
+    # following_error_max_m 0.1 instead of 0.02 and tpdo_miss_max 50 instead of 10 (their TPDOs
+    # came 5 cycles late, which the plugin takes for a following error). The fault scenarios check
+    # the reactions against the configured values; the protocol assertions are unchanged.
+    GUSTCUE_VM_TIMEOUT=${GUSTCUE_VM_TIMEOUT:-600} VC_RATE=$rate VC_IF=vcan0 VC_PATH=vm VC_OUT=$VC_OUT \
+        VC_CONF_EXTRA="can.heartbeat_timeout_ms=1000;can.following_error_max_m=0.1;can.tpdo_miss_max=50" \
+        VC_WORK=/tmp/gustcue-vcan BUILD=$VMB \
+        sh tests/integration/vm/run-in-vm.sh env BUILD="$BUILD" sh tests/integration/vcan/scenarios.sh $SCENARIOS >"$T/run.raw" 2>&1
+    src=$?
+    console_filter <"$T/run.raw" >"$T/run.log"
+    if [ $src -eq 125 ] && ! grep -q '^# vcan scenarios on' "$T/run.log"; then
+        why=$(grep '^run-in-vm:' "$T/run.log" | tail -n 1)
+        skip_all "no native vcan ($why_native) and the VM is not possible here: ${why:-run-in-vm.sh exited 125}"
+    fi
+    ok "vcan path: QEMU VM (TCG, Debian's kernel; $why_native), [motion] rate_hz $rate"
+    VM_ARG=--vm
+fi
+secs=$(($(date +%s) - t_run))
+grep '^# ' "$T/run.log"
+grep '^run-in-vm: VM run took' "$T/run.log" | sed 's/^/# /'
+if [ $src -eq 0 ]; then
+    ok "the scenarios ($SCENARIOS) ran to their end on the bus ($path, $secs s)"
+else
+    not_ok "the scenarios ran to their end ($path, exit $src, $secs s): $(grep -v '^#' "$T/run.log" | grep . | tail -n 3 | tr '\n' ' ')"
+fi
+echo "# vcan: $path run took $secs s"
+
+# 4. the assertions, outside the VM
+"$VPY" tests/integration/vcan/vcan_check.py $VM_ARG --python "$VPY" "$VC_OUT" $SCENARIOS >"$T/check.out" 2>&1
+crc=$?
+while IFS= read -r line; do
+    case $line in
+        "ok - "*) ok "${line#ok - }" ;;
+        "not ok - "*) not_ok "${line#not ok - }" ;;
+        *) echo "# ${line#\# }" ;;
+    esac
+done <"$T/check.out"
+if [ $crc -ne 0 ] && [ "$nfail" -eq 0 ]; then
+    not_ok "tests/integration/vcan/vcan_check.py exited $crc"
+fi
+# 5. the checks can fail: a copy of the nominal run with one RPDO1 of node 3 dropped, 1 mm added to
+#    leg 1 in one CSV row and the closing NMT pre-operational removed must fail exactly those checks.
+C=$VC_OUT/corrupted/nominal
+if [ -s "$VC_OUT/nominal/trace.log" ] && [ -s "$VC_OUT/nominal/host.csv" ]; then
+    rm -rf "$VC_OUT/corrupted"
+    mkdir -p "$C"
+    cp "$VC_OUT/nominal/"* "$C/"
+    awk '/ 203#/ && ++k == 100 { next } { print }' "$VC_OUT/nominal/trace.log" | sed '/ 000#8000$/d' >"$C/trace.log"
+    awk -F, -v OFS=, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "leg_1_m") c = i }
+                      NR == 151 { $c = sprintf("%.17g", $c + 0.001) } { print }' "$VC_OUT/nominal/host.csv" >"$C/host.csv"
+    "$VPY" tests/integration/vcan/vcan_check.py $VM_ARG --python "$VPY" "$VC_OUT/corrupted" nominal >"$T/corrupt.out" 2>&1
+    missed=
+    for want in "exactly one RPDO1 per node" "every RPDO1 target is round" "destroy parks" "gustcue-canlog verify"; do
+        grep -q "^not ok - nominal: $want" "$T/corrupt.out" || missed="$missed; $want"
+    done
+    others=$(grep '^not ok' "$T/corrupt.out" | grep -v 'exactly one RPDO1\|every RPDO1 target is round\|destroy parks\|gustcue-canlog verify\|host CSV legs' | head -n 2)
+    if [ -z "$missed" ] && [ -z "$others" ]; then
+        ok "the checks catch a corrupted copy of the nominal run (an RPDO1 dropped, a leg off by 1 mm, no closing NMT)"
+    else
+        not_ok "the checks catch a corrupted copy of the nominal run: missed${missed:- nothing}; unexpected: ${others:-none}"
+    fi
+fi
+
+[ "$nfail" -eq 0 ] || echo "# the recorded runs are in $VC_OUT/<scenario>/ (trace.log, host.csv, verify.txt, ...)"
+finish

@@ -1,0 +1,147 @@
+#!/bin/sh
+# scenarios.sh [NAME...]: runs the vcan integration scenarios on a live vcan (inside the VM of
+# tests/integration/vm/run-in-vm.sh, or natively), each into $VC_OUT/NAME/, for tests/integration/vcan/vcan_check.py to
+# assert on. Prints "# ..." progress lines; exits 0 when every scenario ran to its end (what they
+# show is the checker's business), 1 otherwise.
+#
+# Each scenario: the plugin (gustcue-host + gustcue.so, [can] enabled on $VC_IF) against six emulated
+# CiA 402 drives (tools/gustcue_drives.py, one process for the whole run, started at the park pose),
+# everything on the bus recorded by candump. Times T are seconds after the scenario's first SYNC (the
+# host's frame 0, as this script sees it on the bus: faults are injected through the drives' control
+# file or with cansend at T; tests/integration/vcan/vcan_check.py takes the real times from the trace). ACTIVE
+# comes after CONNECTING and the ENGAGING ramp from the park pose to neutral (2 s for the shipped
+# 0.18 m at 0.1 m/s), so the faults come at T = 3.5; each RESET (host time) comes after the park that
+# follows, which takes up to [can] heartbeat_timeout_ms + 2.2 s.
+#   nominal    [motion] thread = false, 1 host frame = 1 motion step = 1 SYNC; heave sine, the host
+#              paused from 4 to 4.5 s (HOLD); 6 s.
+#   watchdog   thread = true with a 60 Hz host; the host stops calling frame() at 4 s for 2.5 s
+#              (gustcue-host --stall-at), RESET at 6 s; level flight (the targets hold still while
+#              ACTIVE, so the park ramp is plain in the trace); 10 s.
+#   heartbeat  thread = false (and so the rest); node 2 stops its heartbeat at T = 3.5, RESET at 8
+#              while it is still silent, its heartbeat back at T = 11, RESET at 12.5; 16.5 s.
+#   emcy       node 3 sends EMCY 0x2300 at T = 3.5 (its state unchanged), RESET at 7.5 while the
+#              error stands, node 3's EMCY 0x0000 (error reset: what a drive sends when the error is
+#              gone, sent here with cansend) at T = 8.5, RESET at 9.5; 13 s.
+#   fault      node 4 faults (statusword fault, EMCY 0x2300) at T = 3.5, RESET at 7.5 (the enable
+#              sequence resets the drive's fault); 13 s (the re-engage needs 2 s and more under load).
+#   busoff     a bus-off error frame (CAN_ERR_FLAG | CAN_ERR_BUSOFF, sent with cansend: vcan delivers
+#              it to the sockets that subscribe to error frames) at T = 3.5, RESET at 7.5 (the bus
+#              restarts: NMT reset communication, boot-up, SDO, start); 12 s.
+# Environment: BUILD (gustcue-host, gustcue.so, can-venv), VC_OUT (default $BUILD/vcan), VC_IF
+# (default vcan0), VC_RATE ([motion] rate_hz, default 500), VC_PATH (vm or native, recorded),
+# VC_CONF_EXTRA (more 'section.key=value;...' for every scenario's conf), VC_WORK (where the files
+# are written while a scenario runs, default VC_OUT; a tmpfs in the VM), VC_PY (the python with
+# python-can, default the venv's).
+set -u
+BUILD=${BUILD:-build}
+VC_OUT=${VC_OUT:-$BUILD/vcan}
+VC_WORK=${VC_WORK:-$VC_OUT}
+VC_IF=${VC_IF:-vcan0}
+VC_RATE=${VC_RATE:-500}
+VC_PATH=${VC_PATH:-native}
+VC_CONF_EXTRA=${VC_CONF_EXTRA:-}
+VC_PY=${VC_PY:-$BUILD/can-venv/bin/python}
+. tests/integration/vcan/lib.sh
+
+# Natively the host's frame loop (which sends the SYNCs with [motion] thread = false) runs SCHED_FIFO
+# when it may, as a simulator host's would: verify's 10 % SYNC bound is 200 us at 500 Hz. Not in the
+# VM, where it would only take the vCPU from the drives.
+VC_HOST_PRIO=
+if [ "$VC_PATH" = native ] && command -v chrt >/dev/null 2>&1 && chrt -f 70 true 2>/dev/null; then
+    VC_HOST_PRIO="chrt -f 70"
+fi
+
+trap 'vc_kill_all' EXIT
+trap 'vc_kill_all; exit 130' INT
+trap 'vc_kill_all; exit 143' TERM
+
+# The host rate of the scenarios without the motion thread: one frame per motion step.
+R=$VC_RATE
+FT=3.5 # fault time, s after the first SYNC
+
+sc_nominal() {
+    vc_conf "motion.thread=false"
+    vc_record || return 1
+    vc_env pause_s "4 4.5"
+    vc_host --rate "$R" --duration 6 --input 'sine:fz:1.5:3+pause:4:4.5'
+    vc_host_wait
+    vc_end
+}
+
+sc_watchdog() {
+    vc_conf "motion.thread=true"
+    vc_record || return 1
+    vc_env stall_at_s 4
+    vc_env stall_s 2.5
+    vc_env reset_s 6
+    vc_host --rate 60 --duration 10 --stall-at 4:2.5 --input 'reset:6'
+    vc_host_wait
+    vc_end
+}
+
+sc_heartbeat() {
+    vc_conf "motion.thread=false"
+    vc_env fault_node 2
+    vc_env reset_s "8 12.5"
+    vc_record || return 1
+    vc_host --rate "$R" --duration 16.5 --input 'sine:fz:1.5:3+reset:8+reset:12.5'
+    vc_at "$FT" && vc_drive "stop-heartbeat 2"
+    vc_at 11 && vc_drive "resume 2"
+    vc_host_wait
+    vc_end
+}
+
+sc_emcy() {
+    vc_conf "motion.thread=false"
+    vc_env fault_node 3
+    vc_env reset_s "7.5 9.5"
+    vc_record || return 1
+    vc_host --rate "$R" --duration 13 --input 'sine:fz:1.5:3+reset:7.5+reset:9.5'
+    vc_at "$FT" && vc_drive "emcy 3:0x2300"
+    # node 3's error is gone: the EMCY "error reset / no error" a drive sends then (0x083 = EMCY of
+    # node 3: code 0x0000, error register 0), which the emulator's one-shot EMCY does not send
+    vc_at 8.5 && cansend "$VC_IF" 083#0000000000000000 && vc_log "sent node 3's EMCY 0x0000"
+    vc_host_wait
+    vc_end
+}
+
+sc_fault() {
+    vc_conf "motion.thread=false"
+    vc_env fault_node 4
+    vc_env reset_s 7.5
+    vc_record || return 1
+    vc_host --rate "$R" --duration 13 --input 'sine:fz:1.5:3+reset:7.5'
+    vc_at "$FT" && vc_drive "fault 4:0x2300"
+    vc_host_wait
+    vc_end
+}
+
+sc_busoff() {
+    vc_conf "motion.thread=false"
+    vc_env reset_s 7.5
+    vc_record || return 1
+    vc_host --rate "$R" --duration 12 --input 'sine:fz:1.5:3+reset:7.5'
+    # CAN_ERR_FLAG 0x20000000 | CAN_ERR_BUSOFF 0x40 (linux/can/error.h), as a controller reports it
+    vc_at "$FT" && cansend "$VC_IF" 20000040#0000000000000000 && vc_log "sent a bus-off error frame"
+    vc_host_wait
+    vc_end
+}
+
+ALL="nominal watchdog heartbeat emcy fault busoff"
+[ $# -gt 0 ] || set -- $ALL
+mkdir -p "$VC_OUT" "$VC_WORK" || exit 1
+echo "# vcan scenarios on $VC_IF ($VC_PATH), [motion] rate_hz $VC_RATE${VC_HOST_PRIO:+, host under $VC_HOST_PRIO}: $*"
+vc_drives_start plugin.conf || exit 1
+failed=
+for s in "$@"; do
+    case " $ALL " in *" $s "*) ;; *) echo "# unknown scenario '$s' (known: $ALL)"; exit 2 ;; esac
+    vc_begin "$s" || exit 1
+    if ! "sc_$s"; then
+        failed="$failed $s"
+        vc_log "did not run to its end"
+        kill "$VC_HOST" "$VC_DUMP" 2>/dev/null
+    fi
+done
+vc_drives_stop
+[ -z "$failed" ] || { echo "# scenarios that did not run to their end:$failed"; exit 1; }
+exit 0

@@ -1,0 +1,227 @@
+/* gc_can: the transport wrapper's counting, the in-memory fake (rings, overflow, programmable errors)
+ * and the SocketCAN open failing cleanly where the kernel has no AF_CAN (or the interface is missing). */
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <setjmp.h>
+#include <cmocka.h>
+
+#include <errno.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "drives/gc_can.h"
+
+static gc_can_frame frame(uint16_t id, uint8_t dlc, uint8_t first)
+{
+    gc_can_frame f;
+    memset(&f, 0, sizeof f);
+    f.id = id;
+    f.dlc = dlc;
+    for (int i = 0; i < dlc; i++)
+        f.data[i] = (uint8_t)(first + i);
+    return f;
+}
+
+static void test_fake_init_checks(void **state)
+{
+    (void)state;
+    gc_can_fake fk;
+    char err[128] = "";
+    assert_int_equal(gc_can_fake_init(&fk, 0, 4, err, sizeof err), -EINVAL);
+    assert_non_null(strstr(err, "capacities"));
+    assert_int_equal(gc_can_fake_init(&fk, 4, GC_CAN_FAKE_MAX + 1, err, sizeof err), -EINVAL);
+    assert_int_equal(gc_can_fake_init(&fk, GC_CAN_FAKE_MAX, 1, err, sizeof err), 0);
+}
+
+static void test_fake_send_take_fifo(void **state)
+{
+    (void)state;
+    gc_can_fake fk;
+    assert_int_equal(gc_can_fake_init(&fk, 8, 8, NULL, 0), 0);
+    for (int i = 0; i < 5; i++) {
+        const gc_can_frame f = frame((uint16_t)(0x201 + i), 6, (uint8_t)(10 * i));
+        assert_int_equal(gc_can_send(&fk.tp, &f), 0);
+    }
+    assert_int_equal(fk.tp.counters.tx_frames, 5);
+    assert_int_equal(gc_can_fake_tx_pending(&fk), 5);
+    gc_can_frame g;
+    for (int i = 0; i < 5; i++) {
+        assert_int_equal(gc_can_fake_take(&fk, &g), 1);
+        assert_int_equal(g.id, 0x201 + i);
+        assert_int_equal(g.dlc, 6);
+        assert_int_equal(g.data[0], 10 * i);
+        assert_int_equal(g.data[5], 10 * i + 5);
+    }
+    assert_int_equal(gc_can_fake_take(&fk, &g), 0);
+}
+
+/* A full transmit ring drops (GC_CAN_DROPPED, counted) and works again once drained, across wrap-around. */
+static void test_fake_tx_overflow_drops_and_counts(void **state)
+{
+    (void)state;
+    gc_can_fake fk;
+    assert_int_equal(gc_can_fake_init(&fk, 4, 4, NULL, 0), 0);
+    for (int round = 0; round < 3; round++) {
+        for (int i = 0; i < 6; i++) {
+            const gc_can_frame f = frame((uint16_t)(0x100 + i), 1, (uint8_t)i);
+            assert_int_equal(gc_can_send(&fk.tp, &f), i < 4 ? 0 : GC_CAN_DROPPED);
+        }
+        gc_can_frame g;
+        for (int i = 0; i < 4; i++) {
+            assert_int_equal(gc_can_fake_take(&fk, &g), 1);
+            assert_int_equal(g.id, 0x100 + i); /* the oldest survive, the newest were dropped */
+        }
+        assert_int_equal(gc_can_fake_take(&fk, &g), 0);
+    }
+    assert_int_equal(fk.tp.counters.tx_frames, 12);
+    assert_int_equal(fk.tp.counters.tx_dropped, 6);
+    assert_int_equal(fk.tp.counters.tx_errors, 0);
+    assert_int_equal(GC_CAN_DROPPED, -EAGAIN);
+}
+
+/* A full receive ring loses injected frames and counts them as rx_overflow (as SO_RXQ_OVFL). */
+static void test_fake_rx_overflow_counts(void **state)
+{
+    (void)state;
+    gc_can_fake fk;
+    assert_int_equal(gc_can_fake_init(&fk, 4, 3, NULL, 0), 0);
+    for (int i = 0; i < 5; i++) {
+        const gc_can_frame f = frame((uint16_t)(0x181 + i), 6, (uint8_t)i);
+        assert_int_equal(gc_can_fake_inject(&fk, &f), i < 3 ? 0 : -ENOBUFS);
+    }
+    assert_int_equal(fk.tp.counters.rx_overflow, 2);
+    assert_int_equal(fk.inject_dropped, 2);
+    assert_int_equal(gc_can_fake_rx_pending(&fk), 3);
+    gc_can_frame g;
+    for (int i = 0; i < 3; i++) {
+        assert_int_equal(gc_can_recv(&fk.tp, &g), 1);
+        assert_int_equal(g.id, 0x181 + i);
+    }
+    assert_int_equal(gc_can_recv(&fk.tp, &g), 0);
+    assert_int_equal(fk.tp.counters.rx_frames, 3);
+}
+
+static void test_error_frames_counted_by_class(void **state)
+{
+    (void)state;
+    gc_can_fake fk;
+    assert_int_equal(gc_can_fake_init(&fk, 4, 8, NULL, 0), 0);
+    gc_can_frame e;
+    memset(&e, 0, sizeof e);
+    e.flags = GC_CAN_FLAG_ERR;
+    e.dlc = 8;
+    e.err_class = GC_CAN_ERR_BUSOFF;
+    assert_int_equal(gc_can_fake_inject(&fk, &e), 0);
+    e.err_class = GC_CAN_ERR_ACK | GC_CAN_ERR_CRTL;
+    assert_int_equal(gc_can_fake_inject(&fk, &e), 0);
+    const gc_can_frame d = frame(0x701, 1, 0x05);
+    assert_int_equal(gc_can_fake_inject(&fk, &d), 0);
+    gc_can_frame g;
+    assert_int_equal(gc_can_recv(&fk.tp, &g), 1);
+    assert_true(g.flags & GC_CAN_FLAG_ERR);
+    assert_int_equal(g.err_class, GC_CAN_ERR_BUSOFF);
+    assert_int_equal(gc_can_recv(&fk.tp, &g), 1);
+    assert_int_equal(gc_can_recv(&fk.tp, &g), 1);
+    assert_false(g.flags & GC_CAN_FLAG_ERR);
+    assert_int_equal(fk.tp.counters.rx_error_frames, 2);
+    assert_int_equal(fk.tp.counters.bus_off, 1);
+    assert_int_equal(fk.tp.counters.no_ack, 1);
+    assert_int_equal(fk.tp.counters.ctrl_problems, 1);
+    assert_int_equal(fk.tp.counters.rx_frames, 1);
+    /* error frames cannot be sent */
+    assert_int_equal(gc_can_send(&fk.tp, &e), -EINVAL);
+}
+
+static void test_malformed_frames_rejected(void **state)
+{
+    (void)state;
+    gc_can_fake fk;
+    assert_int_equal(gc_can_fake_init(&fk, 4, 4, NULL, 0), 0);
+    gc_can_frame f = frame(0x200, 8, 0);
+    f.dlc = 9;
+    assert_int_equal(gc_can_send(&fk.tp, &f), -EINVAL);
+    assert_non_null(strstr(gc_can_last_error(&fk.tp), "malformed"));
+    f.dlc = 8;
+    f.id = 0x800; /* not an 11-bit identifier */
+    assert_int_equal(gc_can_send(&fk.tp, &f), -EINVAL);
+    assert_int_equal(fk.tp.counters.tx_errors, 2);
+    assert_int_equal(gc_can_fake_tx_pending(&fk), 0);
+}
+
+static void test_fake_programmed_errors(void **state)
+{
+    (void)state;
+    gc_can_fake fk;
+    assert_int_equal(gc_can_fake_init(&fk, 4, 4, NULL, 0), 0);
+    assert_string_equal(gc_can_last_error(&fk.tp), "");
+    fk.send_errno = ENETDOWN;
+    const gc_can_frame f = frame(0x080, 0, 0);
+    assert_int_equal(gc_can_send(&fk.tp, &f), -ENETDOWN);
+    assert_int_equal(fk.tp.counters.tx_errors, 1);
+    assert_int_equal(fk.tp.last_errno, ENETDOWN);
+    assert_non_null(strstr(gc_can_last_error(&fk.tp), "Network is down"));
+    fk.send_errno = 0;
+    fk.recv_errno = EIO;
+    gc_can_frame g;
+    assert_int_equal(gc_can_recv(&fk.tp, &g), -EIO);
+    assert_int_equal(fk.tp.counters.rx_errors, 1);
+    assert_non_null(strstr(gc_can_last_error(&fk.tp), "CAN receive"));
+    gc_can_close(&fk.tp); /* the fake has nothing to close */
+}
+
+/* Here the kernel has no AF_CAN (errno 97); where it has, the interface does not exist. Either way
+ * the open fails cleanly with a message carrying the errno text, and leaves no descriptor open. */
+static void test_socket_open_fails_with_message(void **state)
+{
+    (void)state;
+    gc_can_socket s;
+    char err[256] = "";
+    const uint8_t ids[6] = {1, 2, 3, 4, 5, 6};
+    const int rc = gc_can_socket_open(&s, "gc-nonexistent0", ids, 6, err, sizeof err);
+    assert_true(rc < 0);
+    assert_int_equal(s.fd, -1);
+    assert_true(strlen(err) > 0);
+    assert_non_null(strstr(err, "gc-nonexistent0"));
+    char want[80];
+    snprintf(want, sizeof want, "errno %d", -rc);
+    assert_non_null(strstr(err, want));
+    if (rc == -EAFNOSUPPORT) {
+        assert_non_null(strstr(err, "Address family not supported"));
+        assert_non_null(strstr(err, "socket(PF_CAN"));
+    } else {
+        print_message("# AF_CAN present here; open failed with: %s\n", err);
+        assert_non_null(strstr(err, strerror(-rc)));
+    }
+}
+
+static void test_socket_open_argument_checks(void **state)
+{
+    (void)state;
+    gc_can_socket s;
+    char err[256] = "";
+    const uint8_t ids[2] = {1, 128};
+    assert_int_equal(gc_can_socket_open(&s, "a-very-long-interface-name", ids, 1, err, sizeof err), -EINVAL);
+    assert_non_null(strstr(err, "interface name"));
+    assert_int_equal(gc_can_socket_open(&s, "can0", ids, 2, err, sizeof err), -EINVAL);
+    assert_non_null(strstr(err, "node id 128"));
+    assert_int_equal(gc_can_socket_open(&s, "can0", ids, 0, err, sizeof err), -EINVAL);
+    assert_int_equal(gc_can_socket_open(&s, "can0", ids, GC_CAN_SOCKET_MAX_NODES + 1, err, sizeof err), -EINVAL);
+    assert_int_equal(s.fd, -1);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_fake_init_checks),
+        cmocka_unit_test(test_fake_send_take_fifo),
+        cmocka_unit_test(test_fake_tx_overflow_drops_and_counts),
+        cmocka_unit_test(test_fake_rx_overflow_counts),
+        cmocka_unit_test(test_error_frames_counted_by_class),
+        cmocka_unit_test(test_malformed_frames_rejected),
+        cmocka_unit_test(test_fake_programmed_errors),
+        cmocka_unit_test(test_socket_open_fails_with_message),
+        cmocka_unit_test(test_socket_open_argument_checks),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
