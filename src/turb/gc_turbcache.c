@@ -295,120 +295,142 @@ static size_t staging_rows(size_t rows, size_t row_bytes)
     return n > rows ? rows : n;
 }
 
-int gc_turbcache_load(gc_turbbox *b, const char *path, const gc_turbcache_key *key, char *err, size_t err_len)
+/* Moves the data (u, v, w in file order: row after row of n2 floats, without the padding) between the box
+ * and f through the staging buffer: load reads each chunk from f and scatters it into the box, save gathers
+ * it from the box and writes it; the checksum runs over the bytes as they are in the file and goes to *sum.
+ * Returns 0, or -1 on a short read / write with errno as fread / fwrite left it (the caller tells why). */
+static int stage_data(float *const *u, size_t nz_pad, const gc_turbcache_key *key, FILE *f, int load,
+                      uint64_t *sum)
 {
-    uint64_t data_bytes;
-    if (check_box(b, path, key, &data_bytes, err, err_len) != 0)
-        return -1;
-    const uint64_t file_bytes = HDR_BYTES + data_bytes;
+    const size_t rows = (size_t)key->n[0] * (size_t)key->n[1], row_bytes = (size_t)key->n[2] * sizeof(float);
+    const size_t chunk_rows = staging_rows(rows, row_bytes);
+    unsigned char *stage = malloc(chunk_rows * row_bytes); /* NULL: row by row straight from / into the box */
+    int rc = 0;
+    cksum cs;
+    cksum_init(&cs);
+    for (int c = 0; c < 3 && rc == 0; c++) {
+        for (size_t r = 0; r < rows;) {
+            const size_t nr = stage ? (rows - r < chunk_rows ? rows - r : chunk_rows) : 1;
+            float *box = u[c] + r * nz_pad;
+            void *buf = stage ? (void *)stage : (void *)box;
+            if (!load && stage)
+                for (size_t q = 0; q < nr; q++)
+                    memcpy(stage + q * row_bytes, box + q * nz_pad, row_bytes);
+            if ((load ? fread(buf, row_bytes, nr, f) : fwrite(buf, row_bytes, nr, f)) != nr) {
+                rc = -1;
+                break;
+            }
+            cksum_update(&cs, buf, nr * row_bytes / 8);
+            if (load && stage)
+                for (size_t q = 0; q < nr; q++)
+                    memcpy(box + q * nz_pad, stage + q * row_bytes, row_bytes);
+            r += nr;
+        }
+    }
+    const int e = errno;
+    free(stage);
+    errno = e;
+    *sum = cksum_final(&cs);
+    return rc;
+}
 
+/* Opens path for reading: a regular file only, never waiting on a FIFO. NULL with a message on failure;
+ * *st gets its status. */
+static FILE *open_regular(const char *path, struct stat *st, char *err, size_t err_len)
+{
     const int fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK); /* O_NONBLOCK: never hang on a FIFO */
     if (fd < 0)
-        return gc_errf(err, err_len, "%s: cannot open: %s", path, strerror(errno));
-    struct stat st;
-    if (fstat(fd, &st) != 0) {
+        return gc_errf(err, err_len, "%s: cannot open: %s", path, strerror(errno)), NULL;
+    if (fstat(fd, st) != 0) {
         const int e = errno;
         close(fd);
-        return gc_errf(err, err_len, "%s: cannot stat: %s", path, strerror(e));
+        return gc_errf(err, err_len, "%s: cannot stat: %s", path, strerror(e)), NULL;
     }
-    if (!S_ISREG(st.st_mode)) {
+    if (!S_ISREG(st->st_mode)) {
         close(fd);
-        return gc_errf(err, err_len, "%s: not a regular file", path);
+        return gc_errf(err, err_len, "%s: not a regular file", path), NULL;
     }
     FILE *f = fdopen(fd, "rb");
     if (!f) {
         const int e = errno;
         close(fd);
-        return gc_errf(err, err_len, "%s: cannot open: %s", path, strerror(e));
+        return gc_errf(err, err_len, "%s: cannot open: %s", path, strerror(e)), NULL;
     }
+    return f;
+}
 
-    int rc = -1;
-    unsigned char *stage = NULL;
-    unsigned char hdr[HDR_BYTES], want_key[KEY_BYTES];
-    const size_t got = fread(hdr, 1, sizeof hdr, f);
-    if (got >= sizeof MAGIC && memcmp(hdr, MAGIC, sizeof MAGIC) != 0) {
-        gc_errf(err, err_len, "%s: not a gustcue turbulence cache", path);
-        goto out;
-    }
-    if (got < sizeof hdr) {
+/* Reads the header into hdr and checks every field against the key and the file's size. */
+static int read_header(FILE *f, const char *path, const gc_turbcache_key *key, uint64_t data_bytes,
+                       const struct stat *st, unsigned char hdr[HDR_BYTES], char *err, size_t err_len)
+{
+    const uint64_t file_bytes = HDR_BYTES + data_bytes;
+    unsigned char want_key[KEY_BYTES];
+    const size_t got = fread(hdr, 1, HDR_BYTES, f);
+    if (got >= sizeof MAGIC && memcmp(hdr, MAGIC, sizeof MAGIC) != 0)
+        return gc_errf(err, err_len, "%s: not a gustcue turbulence cache", path);
+    if (got < HDR_BYTES) {
         if (ferror(f))
-            gc_errf(err, err_len, "%s: read error: %s", path, strerror(errno));
-        else
-            gc_errf(err, err_len, "%s: truncated (%zu bytes, the header alone has %d)", path, got, HDR_BYTES);
-        goto out;
+            return gc_errf(err, err_len, "%s: read error: %s", path, strerror(errno));
+        return gc_errf(err, err_len, "%s: truncated (%zu bytes, the header alone has %d)", path, got, HDR_BYTES);
     }
     const uint32_t version = get_u32(hdr + OFF_VERSION);
-    if (version != GC_TURBCACHE_FORMAT) {
-        gc_errf(err, err_len, "%s: cache format version %u, this build reads version %u", path, (unsigned)version,
-                GC_TURBCACHE_FORMAT);
-        goto out;
-    }
+    if (version != GC_TURBCACHE_FORMAT)
+        return gc_errf(err, err_len, "%s: cache format version %u, this build reads version %u", path,
+                       (unsigned)version, GC_TURBCACHE_FORMAT);
     uint32_t bom;
     memcpy(&bom, hdr + OFF_BOM, sizeof bom);
     if (bom != GC_TURBCACHE_BOM) {
         if (bom == 0x04030201u)
-            gc_errf(err, err_len, "%s: written on a machine of the other byte order", path);
-        else
-            gc_errf(err, err_len, "%s: corrupt header (byte order mark 0x%08x)", path, (unsigned)bom);
-        goto out;
+            return gc_errf(err, err_len, "%s: written on a machine of the other byte order", path);
+        return gc_errf(err, err_len, "%s: corrupt header (byte order mark 0x%08x)", path, (unsigned)bom);
     }
     key_serialise(key, want_key);
-    if (memcmp(hdr + OFF_KEY, want_key, KEY_BYTES) != 0) {
-        key_mismatch(path, hdr + OFF_KEY, key, err, err_len);
-        goto out;
-    }
+    if (memcmp(hdr + OFF_KEY, want_key, KEY_BYTES) != 0)
+        return key_mismatch(path, hdr + OFF_KEY, key, err, err_len);
     const uint64_t size_field = get_u64(hdr + OFF_SIZE);
-    if (size_field != data_bytes) {
-        gc_errf(err, err_len, "%s: corrupt header (data size %llu, the grid needs %llu)", path,
-                (unsigned long long)size_field, (unsigned long long)data_bytes);
-        goto out;
-    }
-    if ((uint64_t)st.st_size < file_bytes) {
-        gc_errf(err, err_len, "%s: truncated (%lld bytes, %llu expected)", path, (long long)st.st_size,
-                (unsigned long long)file_bytes);
-        goto out;
-    }
-    if ((uint64_t)st.st_size > file_bytes) {
-        gc_errf(err, err_len, "%s: trailing data (%lld bytes, %llu expected)", path, (long long)st.st_size,
-                (unsigned long long)file_bytes);
-        goto out;
-    }
+    if (size_field != data_bytes)
+        return gc_errf(err, err_len, "%s: corrupt header (data size %llu, the grid needs %llu)", path,
+                       (unsigned long long)size_field, (unsigned long long)data_bytes);
+    if ((uint64_t)st->st_size < file_bytes)
+        return gc_errf(err, err_len, "%s: truncated (%lld bytes, %llu expected)", path, (long long)st->st_size,
+                       (unsigned long long)file_bytes);
+    if ((uint64_t)st->st_size > file_bytes)
+        return gc_errf(err, err_len, "%s: trailing data (%lld bytes, %llu expected)", path, (long long)st->st_size,
+                       (unsigned long long)file_bytes);
+    return 0;
+}
 
-    const size_t rows = (size_t)key->n[0] * (size_t)key->n[1], row_bytes = (size_t)key->n[2] * sizeof(float);
-    const size_t chunk_rows = staging_rows(rows, row_bytes);
-    stage = malloc(chunk_rows * row_bytes); /* NULL: row by row straight into the box */
-    cksum cs;
-    cksum_init(&cs);
-    for (int c = 0; c < 3; c++) {
-        for (size_t r = 0; r < rows;) {
-            const size_t nr = stage ? (rows - r < chunk_rows ? rows - r : chunk_rows) : 1;
-            float *dst = b->u[c] + r * b->nz_pad;
-            void *buf = stage ? (void *)stage : (void *)dst;
-            if (fread(buf, row_bytes, nr, f) != nr) {
-                if (ferror(f))
-                    gc_errf(err, err_len, "%s: read error: %s", path, strerror(errno));
-                else
-                    gc_errf(err, err_len, "%s: truncated (the file shrank while it was read)", path);
-                goto out;
-            }
-            cksum_update(&cs, buf, nr * row_bytes / 8);
-            if (stage)
-                for (size_t q = 0; q < nr; q++)
-                    memcpy(dst + q * b->nz_pad, stage + q * row_bytes, row_bytes);
-            r += nr;
-        }
+int gc_turbcache_load(gc_turbbox *b, const char *path, const gc_turbcache_key *key, char *err, size_t err_len)
+{
+    uint64_t data_bytes;
+    if (check_box(b, path, key, &data_bytes, err, err_len) != 0)
+        return -1;
+    struct stat st;
+    FILE *f = open_regular(path, &st, err, err_len);
+    if (!f)
+        return -1;
+    int rc = -1;
+    unsigned char hdr[HDR_BYTES];
+    uint64_t sum;
+    if (read_header(f, path, key, data_bytes, &st, hdr, err, err_len) != 0)
+        goto out;
+    if (stage_data(b->u, b->nz_pad, key, f, 1, &sum) != 0) {
+        if (ferror(f))
+            gc_errf(err, err_len, "%s: read error: %s", path, strerror(errno));
+        else
+            gc_errf(err, err_len, "%s: truncated (the file shrank while it was read)", path);
+        goto out;
     }
     if (fgetc(f) != EOF) {
         gc_errf(err, err_len, "%s: trailing data (the file grew while it was read)", path);
         goto out;
     }
-    if (cksum_final(&cs) != get_u64(hdr + OFF_CHECKSUM)) {
+    if (sum != get_u64(hdr + OFF_CHECKSUM)) {
         gc_errf(err, err_len, "%s: checksum mismatch (corrupt data)", path);
         goto out;
     }
     rc = 0;
 out:
-    free(stage);
     fclose(f);
     return rc;
 }
@@ -450,33 +472,10 @@ int gc_turbcache_save(const gc_turbbox *b, const char *path, const gc_turbcache_
     /* the checksum (offset 88) is filled in once the data are written */
 
     const char *what = "cannot write";
-    unsigned char *stage = NULL;
-    if (fwrite(hdr, 1, sizeof hdr, f) != sizeof hdr)
+    uint64_t sum;
+    if (fwrite(hdr, 1, sizeof hdr, f) != sizeof hdr || stage_data(b->u, b->nz_pad, key, f, 0, &sum) != 0)
         goto fail;
-    const size_t rows = (size_t)key->n[0] * (size_t)key->n[1], row_bytes = (size_t)key->n[2] * sizeof(float);
-    const size_t chunk_rows = staging_rows(rows, row_bytes);
-    stage = malloc(chunk_rows * row_bytes); /* NULL: row by row straight from the box */
-    cksum cs;
-    cksum_init(&cs);
-    for (int c = 0; c < 3; c++) {
-        for (size_t r = 0; r < rows;) {
-            const size_t nr = stage ? (rows - r < chunk_rows ? rows - r : chunk_rows) : 1;
-            const float *src = b->u[c] + r * b->nz_pad;
-            const void *buf = src;
-            if (stage) {
-                for (size_t q = 0; q < nr; q++)
-                    memcpy(stage + q * row_bytes, src + q * b->nz_pad, row_bytes);
-                buf = stage;
-            }
-            cksum_update(&cs, buf, nr * row_bytes / 8);
-            if (fwrite(buf, row_bytes, nr, f) != nr)
-                goto fail;
-            r += nr;
-        }
-    }
-    free(stage);
-    stage = NULL;
-    put_u64(hdr + OFF_CHECKSUM, cksum_final(&cs));
+    put_u64(hdr + OFF_CHECKSUM, sum);
     if (fseek(f, OFF_CHECKSUM, SEEK_SET) != 0 || fwrite(hdr + OFF_CHECKSUM, 1, 8, f) != 8)
         goto fail;
     what = "cannot flush";
@@ -498,7 +497,6 @@ int gc_turbcache_save(const gc_turbbox *b, const char *path, const gc_turbcache_
 
 fail:;
     const int e = errno;
-    free(stage);
     if (f)
         fclose(f);
     unlink(tmp);
