@@ -34,7 +34,7 @@
 #include <string.h>
 
 #include "drives/gc_can.h"
-#include "drives/gc_canopen.h"
+#include "drives/gc_coframe.h"
 #include "drives/gc_cia402.h"
 
 #define GC_FAKEDRIVES_N 6      /* drives */

@@ -10,7 +10,7 @@
 #include "flight/gc_aircraft.h"
 #include "drives/gc_can.h"
 #include "drives/gc_canbus.h"
-#include "drives/gc_canopen.h"
+#include "drives/gc_coframe.h"
 #include "drives/gc_cia402.h"
 #include "core/gc_conf.h"
 #include "util/gc_err.h"

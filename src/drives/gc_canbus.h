@@ -52,7 +52,7 @@
 #include <stdint.h>
 
 #include "drives/gc_can.h"
-#include "drives/gc_canopen.h"
+#include "drives/gc_coframe.h"
 #include "drives/gc_cia402.h"
 
 #define GC_CANBUS_NODES 6

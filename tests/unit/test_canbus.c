@@ -18,7 +18,7 @@
 
 #include "drives/gc_can.h"
 #include "drives/gc_canbus.h"
-#include "drives/gc_canopen.h"
+#include "drives/gc_coframe.h"
 #include "drives/gc_cia402.h"
 #include "gc_fakedrives.h"
 

@@ -12,7 +12,7 @@
 #include <string.h>
 
 #include "drives/gc_can.h"
-#include "drives/gc_canopen.h"
+#include "drives/gc_coframe.h"
 
 static void assert_bytes(const gc_can_frame *f, uint16_t id, uint8_t dlc, const uint8_t *want)
 {

@@ -1,4 +1,4 @@
-#include "drives/gc_canopen.h"
+#include "drives/gc_coframe.h"
 
 #include <errno.h>
 #include <math.h>
