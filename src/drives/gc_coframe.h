@@ -211,6 +211,8 @@ int gc_sdo_status(const gc_sdo_client *c, uint8_t node, const char **msg);
 int gc_sdo_result(const gc_sdo_client *c, char *err, size_t err_len);
 /* Empties a node's queue and clears its error (a response still on the bus will count as stray). */
 void gc_sdo_clear(gc_sdo_client *c, uint8_t node);
+/* The client's state of node, or NULL for a node not given to init (gc_csp checks its queue room). */
+gc_sdo_node *gc_sdo_find(gc_sdo_client *c, uint8_t node);
 
 /* Frame of an expedited SDO request (exposed for tests and tools): download of size 1/2/4 bytes
  * (0x2F/0x2B/0x23, data little-endian, unused bytes 0), upload (0x40), or abort (0x80 + code). */
@@ -220,40 +222,6 @@ int gc_sdo_encode_upload(gc_can_frame *f, uint8_t node, uint16_t index, uint8_t 
 int gc_sdo_encode_abort(gc_can_frame *f, uint8_t node, uint16_t index, uint8_t sub, uint32_t abort_code);
 /* Meaning of an SDO abort code (CiA 301's common codes), or "unknown abort code". Never NULL. */
 const char *gc_sdo_abort_text(uint32_t abort_code);
-
-/* ---- CSP start-up sequence ---- */
-
-typedef struct gc_co_csp_params {
-    uint32_t sync_period_us;      /* SYNC cycle, us (2000 at 500 Hz) */
-    uint16_t heartbeat_ms;        /* producer heartbeat 0x1017, ms (0 = off) */
-    int write_sync_period;        /* also write 0x1006 = sync_period_us (for drives that check SYNC) */
-    int write_limits;             /* also write the drive's own protections (below) */
-    int32_t position_min_counts;  /* 0x607D:01 software position limit min, counts (< max) */
-    int32_t position_max_counts;  /* 0x607D:02 software position limit max, counts */
-    uint32_t following_window_counts; /* 0x6065:00 following error window, counts (> 0) */
-} gc_co_csp_params;
-
-/* Interpolation period 0x60C2 for a period in us: mantissa sub1 (1..255) and exponent sub2 (-6..0)
- * with mantissa * 10^exponent s exact, the largest exponent that fits (2000 us -> 2, -3). Returns 0 or
- * -EINVAL when no exact pair exists. */
-int gc_co_interp_period(uint32_t period_us, uint8_t *mantissa, int8_t *exponent);
-
-/* Queues the start-up of one CSP drive (in NMT pre-operational), in this order:
- *   0x6060:00 = 8 (modes of operation: CSP, 1 byte)
- *   0x60C2:01 = mantissa, 0x60C2:02 = exponent (interpolation period, 1 byte each)
- *   [0x1006:00 = sync_period_us (4 bytes), if write_sync_period]
- *   0x1017:00 = heartbeat_ms (2 bytes)
- *   [0x607D:01 = position_min_counts, 0x607D:02 = position_max_counts (4 bytes each: the drive itself
- *    never goes outside the stroke), 0x6065:00 = following_window_counts (4 bytes: the drive faults
- *    on a larger following error), if write_limits]
- *   verify 0x1600:00 = 2, :01 = 0x60400010, :02 = 0x607A0020   (RPDO1: controlword, target position)
- *   verify 0x1400:01 = 0x200+id (bit 30 ignored, bit 31 clear: PDO valid), 0x1400:02 = 1
- *   verify 0x1A00:00 = 2, :01 = 0x60410010, :02 = 0x60640020   (TPDO1: statusword, position actual)
- *   verify 0x1800:01 = 0x180+id (bit 30 ignored, bit 31 clear), 0x1800:02 = 1 (every SYNC)
- * The mapping is checked, not written: a drive mapped otherwise fails with a message naming the entry.
- * Returns 0, or a negative code with a message (bad parameters, queue full). */
-int gc_co_csp_startup(gc_sdo_client *c, uint8_t node, const gc_co_csp_params *p, char *err, size_t err_len);
-#define GC_CO_CSP_STARTUP_REQUESTS 14 /* requests queued without 0x1006 and the limits (+1, +3) */
 
 /* ---- The cyclic frames ---- */
 
