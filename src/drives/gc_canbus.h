@@ -54,6 +54,7 @@
 #include "drives/gc_can.h"
 #include "drives/gc_coframe.h"
 #include "drives/gc_csp.h"
+#include "drives/gc_sdo.h"
 #include "drives/gc_cia402.h"
 
 #define GC_CANBUS_NODES 6

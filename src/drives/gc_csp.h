@@ -5,7 +5,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "drives/gc_coframe.h"
+#include "drives/gc_sdo.h"
 
 typedef struct gc_co_csp_params {
     uint32_t sync_period_us;      /* SYNC cycle, us (2000 at 500 Hz) */

@@ -14,6 +14,7 @@
 #include "drives/gc_can.h"
 #include "drives/gc_coframe.h"
 #include "drives/gc_csp.h"
+#include "drives/gc_sdo.h"
 
 static void assert_bytes(const gc_can_frame *f, uint16_t id, uint8_t dlc, const uint8_t *want)
 {
