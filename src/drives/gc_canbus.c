@@ -147,6 +147,52 @@ static void startup_failed(gc_canbus *bus, const char *why)
     }
 }
 
+static int rx_tpdo1(gc_canbus *bus, int i, const gc_can_frame *f)
+{
+    gc_canbus_node *n = &bus->n[i];
+    gc_co_tpdo1 t;
+    if (gc_co_decode_tpdo1(f, &t) != 0)
+        return 0;
+    n->statusword = t.statusword;
+    n->actual = t.position_counts;
+    n->have_tpdo = 1;
+    n->tpdo_fresh = 1;
+    if (bus->cycles > bus->busoff_cycle)
+        bus->busoff_pending &= ~(1u << i);
+    return 1;
+}
+
+static int rx_heartbeat(gc_canbus *bus, int i, const gc_can_frame *f, uint64_t now_us)
+{
+    gc_canbus_node *n = &bus->n[i];
+    uint8_t id, st;
+    if (gc_co_decode_heartbeat(f, &id, &st) != 0)
+        return 0;
+    (void)gc_co_hb_rx(&bus->hb, f, now_us);
+    if (bus->phase == GC_CANBUS_BOOT && (st == GC_CO_HB_BOOTUP || st == GC_CO_HB_PREOP))
+        n->booted = 1;
+    if (bus->phase == GC_CANBUS_RUNNING) {
+        if (st == GC_CO_HB_OPERATIONAL) {
+            n->hb_op_seen = 1;
+            n->nmt_bad = 0;
+        } else if (n->hb_op_seen || st == GC_CO_HB_BOOTUP) {
+            n->nmt_bad = 1; /* left operational, or reset */
+        }
+    }
+    return 1;
+}
+
+static int rx_emcy(gc_canbus *bus, int i, const gc_can_frame *f)
+{
+    gc_co_emcy e;
+    if (gc_co_decode_emcy(f, &e) != 0)
+        return 0;
+    bus->n[i].emcy = e.code;
+    return 1;
+}
+
+/* One received frame to where it belongs; a frame of no use (another node, another kind, one that does not
+ * decode, a stray SDO response) is counted in rx_ignored. */
 static void route(gc_canbus *bus, const gc_can_frame *f, uint64_t now_us)
 {
     if (f->flags & GC_CAN_FLAG_ERR) {
@@ -159,62 +205,37 @@ static void route(gc_canbus *bus, const gc_can_frame *f, uint64_t now_us)
     uint8_t id;
     const gc_co_kind k = gc_co_classify(f, &id);
     const int i = node_index(bus, id);
-    if (i < 0) {
+    int used = 0;
+    if (i >= 0) {
+        switch (k) {
+        case GC_CO_TPDO1: used = rx_tpdo1(bus, i, f); break;
+        case GC_CO_SDO_RESPONSE: used = gc_sdo_rx(&bus->sdo, f, now_us); break;
+        case GC_CO_HEARTBEAT: used = rx_heartbeat(bus, i, f, now_us); break;
+        case GC_CO_EMCY: used = rx_emcy(bus, i, f); break;
+        default: break;
+        }
+    }
+    if (!used)
         bus->rx_ignored++;
-        return;
-    }
-    gc_canbus_node *n = &bus->n[i];
-    switch (k) {
-    case GC_CO_TPDO1: {
-        gc_co_tpdo1 t;
-        if (gc_co_decode_tpdo1(f, &t) != 0) {
-            bus->rx_ignored++;
-            return;
+}
+
+/* Every node has booted: queue the CSP start-up sequence of each and go to CONFIG. 0, or -1 when a
+ * sequence could not be queued (the attempt failed). */
+static int config_begin(gc_canbus *bus)
+{
+    char why[224];
+    gc_co_csp_params cp = {bus->p.sync_period_us, bus->p.heartbeat_producer_ms, bus->p.write_sync_period,
+                           bus->p.write_limits, bus->limit_min, bus->limit_max, bus->window};
+    for (int i = 0; i < GC_CANBUS_NODES; i++) {
+        gc_sdo_clear(&bus->sdo, bus->p.node_ids[i]);
+        if (gc_co_csp_startup(&bus->sdo, bus->p.node_ids[i], &cp, why, sizeof why) != 0) {
+            startup_failed(bus, why);
+            return -1;
         }
-        n->statusword = t.statusword;
-        n->actual = t.position_counts;
-        n->have_tpdo = 1;
-        n->tpdo_fresh = 1;
-        if (bus->cycles > bus->busoff_cycle)
-            bus->busoff_pending &= ~(1u << i);
-        return;
     }
-    case GC_CO_SDO_RESPONSE:
-        if (!gc_sdo_rx(&bus->sdo, f, now_us))
-            bus->rx_ignored++;
-        return;
-    case GC_CO_HEARTBEAT: {
-        uint8_t st;
-        if (gc_co_decode_heartbeat(f, &id, &st) != 0) {
-            bus->rx_ignored++;
-            return;
-        }
-        (void)gc_co_hb_rx(&bus->hb, f, now_us);
-        if (bus->phase == GC_CANBUS_BOOT && (st == GC_CO_HB_BOOTUP || st == GC_CO_HB_PREOP))
-            n->booted = 1;
-        if (bus->phase == GC_CANBUS_RUNNING) {
-            if (st == GC_CO_HB_OPERATIONAL) {
-                n->hb_op_seen = 1;
-                n->nmt_bad = 0;
-            } else if (n->hb_op_seen || st == GC_CO_HB_BOOTUP) {
-                n->nmt_bad = 1; /* left operational, or reset */
-            }
-        }
-        return;
-    }
-    case GC_CO_EMCY: {
-        gc_co_emcy e;
-        if (gc_co_decode_emcy(f, &e) != 0) {
-            bus->rx_ignored++;
-            return;
-        }
-        n->emcy = e.code;
-        return;
-    }
-    default:
-        bus->rx_ignored++;
-        return;
-    }
+    bus->polled = 0;
+    bus->phase = GC_CANBUS_CONFIG;
+    return 0;
 }
 
 static void phase_step(gc_canbus *bus, uint64_t now_us)
@@ -236,17 +257,8 @@ static void phase_step(gc_canbus *bus, uint64_t now_us)
             if (!bus->n[i].booted)
                 missing = i;
         if (missing < 0) {
-            gc_co_csp_params cp = {bus->p.sync_period_us, bus->p.heartbeat_producer_ms, bus->p.write_sync_period,
-                                   bus->p.write_limits, bus->limit_min, bus->limit_max, bus->window};
-            for (int i = 0; i < GC_CANBUS_NODES; i++) {
-                gc_sdo_clear(&bus->sdo, bus->p.node_ids[i]);
-                if (gc_co_csp_startup(&bus->sdo, bus->p.node_ids[i], &cp, why, sizeof why) != 0) {
-                    startup_failed(bus, why);
-                    return;
-                }
-            }
-            bus->polled = 0;
-            bus->phase = GC_CANBUS_CONFIG;
+            if (config_begin(bus) != 0)
+                return;
             /* fall through to the first poll below */
         } else {
             if (now_us >= bus->deadline_us) {
@@ -393,6 +405,76 @@ static void running(gc_canbus *bus, int enable, const double *legs_m, gc_canbus_
     }
 }
 
+/* This cycle's faults by cause, bit i = node_ids[i] (gc_canbus.h, Faults). */
+typedef struct canbus_faults {
+    uint32_t sw, emcy, hb, nmt, follow, tpdo, bo;
+} canbus_faults;
+
+/* The fault roll-up of a cycle: each node's conditions as per-cause masks. The heartbeat consumer is
+ * checked only when hb_armed (the cycle began and ended in RUNNING: it is armed at NMT start). */
+static canbus_faults faults_roll_up(gc_canbus *bus, uint64_t now_us, int hb_armed)
+{
+    uint32_t f_sw = 0, f_emcy = 0, f_nmt = 0, f_follow = 0, f_tpdo = 0, f_hb = 0, f_bo = 0;
+    if (hb_armed)
+        f_hb = gc_co_hb_check(&bus->hb, now_us) & ALL_NODES;
+    for (int i = 0; i < GC_CANBUS_NODES; i++) {
+        const gc_canbus_node *n = &bus->n[i];
+        const uint32_t b = 1u << i;
+        if (n->have_tpdo) {
+            const gc_cia402_state s = gc_cia402_decode(n->statusword);
+            if (s == GC_402_FAULT || s == GC_402_FAULT_REACTION_ACTIVE ||
+                (s == GC_402_OPERATION_ENABLED && (n->statusword & GC_402_SW_CSP_FOLLOW_ERR)))
+                f_sw |= b;
+        }
+        if (n->emcy)
+            f_emcy |= b;
+        if (n->nmt_bad)
+            f_nmt |= b;
+        if (n->follow_err)
+            f_follow |= b;
+        if (n->tpdo_missed > bus->p.tpdo_miss_max)
+            f_tpdo |= b;
+    }
+    if (bus->busoff_pending)
+        f_bo = ALL_NODES;
+    return (canbus_faults){f_sw, f_emcy, f_hb, f_nmt, f_follow, f_tpdo, f_bo};
+}
+
+/* The status at the end of a cycle: phase, faults, each drive's feedback and the counters (rx: frames
+ * drained this cycle). The fields RUNNING sets (tracking, controlword, target_counts) are left as they are. */
+static void status_report(const gc_canbus *bus, const canbus_faults *fl, unsigned rx, gc_canbus_status *st)
+{
+    st->phase = bus->phase;
+    st->drives_ready = bus->ready;
+    st->fault_statusword = fl->sw;
+    st->fault_emcy = fl->emcy;
+    st->fault_heartbeat = fl->hb;
+    st->fault_nmt = fl->nmt;
+    st->fault_following = fl->follow;
+    st->fault_tpdo = fl->tpdo;
+    st->fault_busoff = fl->bo;
+    st->drive_faults = fl->sw | fl->emcy | fl->hb | fl->nmt | fl->follow | fl->tpdo | fl->bo;
+    for (int i = 0; i < GC_CANBUS_NODES; i++) {
+        const gc_canbus_node *n = &bus->n[i];
+        st->emcy_code[i] = n->emcy;
+        st->statusword[i] = n->statusword;
+        st->actual_counts[i] = n->actual;
+        if (n->have_tpdo) {
+            st->have_actual |= 1u << i;
+            st->legs_actual_m[i] = gc_cia402_counts_to_leg(&bus->scale, n->actual);
+        }
+    }
+    st->message = bus->msg;
+    st->attempt = bus->attempt;
+    st->rx_frames = rx;
+    st->tx_frames = bus->tx_this;
+    st->cycles = bus->cycles;
+    st->tx_dropped = bus->tx_dropped;
+    st->rx_overflow = bus->tp->counters.rx_overflow;
+    st->rx_backlog_cycles = bus->rx_backlog_cycles;
+    st->rx_ignored = bus->rx_ignored + bus->sdo.stray;
+}
+
 int gc_canbus_cycle(gc_canbus *bus, uint64_t now_us, int enable, const double legs_m[GC_CANBUS_NODES],
                     gc_canbus_status *st)
 {
@@ -429,61 +511,10 @@ int gc_canbus_cycle(gc_canbus *bus, uint64_t now_us, int enable, const double le
     if (bus->phase != GC_CANBUS_RUNNING)
         bus->ready = bus->engaged = 0;
 
-    /* faults */
-    uint32_t f_sw = 0, f_emcy = 0, f_nmt = 0, f_follow = 0, f_tpdo = 0, f_hb = 0, f_bo = 0;
-    if (bus->phase == GC_CANBUS_RUNNING && ph == GC_CANBUS_RUNNING)
-        f_hb = gc_co_hb_check(&bus->hb, now_us) & ALL_NODES;
-    for (int i = 0; i < GC_CANBUS_NODES; i++) {
-        const gc_canbus_node *n = &bus->n[i];
-        const uint32_t b = 1u << i;
-        if (n->have_tpdo) {
-            const gc_cia402_state s = gc_cia402_decode(n->statusword);
-            if (s == GC_402_FAULT || s == GC_402_FAULT_REACTION_ACTIVE ||
-                (s == GC_402_OPERATION_ENABLED && (n->statusword & GC_402_SW_CSP_FOLLOW_ERR)))
-                f_sw |= b;
-        }
-        if (n->emcy)
-            f_emcy |= b;
-        if (n->nmt_bad)
-            f_nmt |= b;
-        if (n->follow_err)
-            f_follow |= b;
-        if (n->tpdo_missed > bus->p.tpdo_miss_max)
-            f_tpdo |= b;
-    }
-    if (bus->busoff_pending)
-        f_bo = ALL_NODES;
-
-    if (st) {
-        st->phase = bus->phase;
-        st->drives_ready = bus->ready;
-        st->fault_statusword = f_sw;
-        st->fault_emcy = f_emcy;
-        st->fault_heartbeat = f_hb;
-        st->fault_nmt = f_nmt;
-        st->fault_following = f_follow;
-        st->fault_tpdo = f_tpdo;
-        st->fault_busoff = f_bo;
-        st->drive_faults = f_sw | f_emcy | f_hb | f_nmt | f_follow | f_tpdo | f_bo;
-        for (int i = 0; i < GC_CANBUS_NODES; i++) {
-            const gc_canbus_node *n = &bus->n[i];
-            st->emcy_code[i] = n->emcy;
-            st->statusword[i] = n->statusword;
-            st->actual_counts[i] = n->actual;
-            if (n->have_tpdo) {
-                st->have_actual |= 1u << i;
-                st->legs_actual_m[i] = gc_cia402_counts_to_leg(&bus->scale, n->actual);
-            }
-        }
-        st->message = bus->msg;
-        st->attempt = bus->attempt;
-        st->rx_frames = rx;
-        st->tx_frames = bus->tx_this;
-        st->cycles = bus->cycles;
-        st->tx_dropped = bus->tx_dropped;
-        st->rx_overflow = bus->tp->counters.rx_overflow;
-        st->rx_backlog_cycles = bus->rx_backlog_cycles;
-        st->rx_ignored = bus->rx_ignored + bus->sdo.stray;
-    }
+    /* 4. faults (the heartbeat consumer only through a whole cycle in RUNNING) and the status */
+    const int hb_armed = bus->phase == GC_CANBUS_RUNNING && ph == GC_CANBUS_RUNNING;
+    const canbus_faults fl = faults_roll_up(bus, now_us, hb_armed);
+    if (st)
+        status_report(bus, &fl, rx, st);
     return 0;
 }
