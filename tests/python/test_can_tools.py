@@ -1,7 +1,11 @@
 #!/usr/bin/env python3
-"""Tests of tools/gustcue_drives.py, tools/gustcue-canlog and tools/canopen_check.py on python-can's
-in-process 'virtual' interface (no vcan needed). Run by tests/python/test_can_tools.sh with the venv's
-python; prints TAP lines "ok N - name" / "not ok N - name" numbered from --tap-start, and comments.
+"""Tests of the CAN tools of the package gustcue_tools (tools/gustcue_tools: drives, canlog, canopen_check) on
+python-can's in-process 'virtual' interface (no vcan needed). Run by tests/python/test_can_tools.sh with the
+python of the venv that tests/can-venv.sh makes, where the package is installed (pip install ./tools): the
+tests import it from there and run its console scripts (gustcue-canlog, gustcue-canopen-check,
+gustcue-drives) from the venv's bin/; part 4 checks that the installed files are the source tree's and
+that the source tree's launchers (tools/gustcue-canlog ...) run the same package. Prints TAP lines
+"ok N - name" / "not ok N - name" numbered from --tap-start, and comments.
 
 1. The main run: six emulated drives, a scripted master here (NMT reset communication, SDO
    configuration and PDO mapping checks and a CiA 301 remap, NMT start, SYNC + RPDO1 at 500 Hz for
@@ -23,6 +27,7 @@ python; prints TAP lines "ok N - name" / "not ok N - name" numbered from --tap-s
    (HB_FACTOR): on a loaded two-core machine the drives' Python thread can starve for ~100 ms.
 3. Drive objects driven directly (quick stop, 3 + 4, --max-step, --rpdo-timeout, --factory-pdo
    empty, --realistic-status, NMT stop / reset node, silence), and the command lines.
+4. The package: the installed gustcue_tools is the source tree's, and the tree's launchers run.
 GUSTCUE_CAN_KEEP=DIR keeps the traces, the legs CSV and the drives' logs in DIR.
 """
 
@@ -35,18 +40,22 @@ import signal
 import struct
 import subprocess
 import sys
+import sysconfig
 import tempfile
 import threading
 import time
 
-HERE = os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..", "tools")
-sys.path.insert(0, HERE)
-import gustcue_drives as gd  # noqa: E402
-import can  # noqa: E402
+import can
+import gustcue_tools
+from gustcue_tools import canlog
+from gustcue_tools import drives as gd
 
 PY = sys.executable
-CANLOG = os.path.join(HERE, "gustcue-canlog")
-CHECK = os.path.join(HERE, "canopen_check.py")
+TOOLS = os.path.realpath(os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..", "tools"))
+BIN = sysconfig.get_path("scripts")  # the installed package's console scripts (the venv's bin/)
+CANLOG = os.path.join(BIN, "gustcue-canlog")
+CHECK = os.path.join(BIN, "gustcue-canopen-check")
+DRIVES = os.path.join(BIN, "gustcue-drives")
 NODES = [1, 2, 3, 4, 5, 6]
 PERIOD = 0.002
 CPM = 1.0e6          # counts per metre (1 um)
@@ -287,7 +296,7 @@ HB_FACTOR = 3.0      # heartbeat consumer timeout / producer time: the drives th
 
 
 def run_verify(log, legs=None, extra=()):
-    cmd = [PY, CANLOG, "verify", log, "--nodes", "1..6", "--sync-period-us", "2000",
+    cmd = [CANLOG, "verify", log, "--nodes", "1..6", "--sync-period-us", "2000",
            "--heartbeat-timeout-factor", "%g" % HB_FACTOR]
     if legs:
         cmd += ["--counts-per-m", "%g" % CPM, "--offset-m", "%g" % OFFSET_M, "--legs", legs]
@@ -563,25 +572,19 @@ def main_run(tap, tmp):
     replay_test(tap, tmp, log, msgs)
 
     # canopen: replay into LocalNodes, and canopen as the master
-    pr = subprocess.run([PY, CHECK, "replay", log, "--require-agreement"], capture_output=True, text=True, timeout=120)
+    pr = subprocess.run([CHECK, "replay", log, "--require-agreement"], capture_output=True, text=True, timeout=120)
     ok_lines = [l for l in pr.stdout.splitlines() if "reaches OPERATION ENABLED" in l]
     tap.ok(pr.returncode == 0 and "canopen_check: PASS" in pr.stdout and len(ok_lines) == 6
            and all(l.startswith("PASS") for l in ok_lines),
-           "canopen_check.py replay: canopen LocalNodes fed the recorded master traffic reach operation enabled, accept every "
+           "gustcue-canopen-check replay: canopen LocalNodes fed the recorded master traffic reach operation enabled, accept every "
            "SDO transfer, and agree with the recorded statuswords", [pr.stdout + pr.stderr])
-    pm = subprocess.run([PY, CHECK, "master", "--with-drives"], capture_output=True, text=True, timeout=120)
+    pm = subprocess.run([CHECK, "master", "--with-drives"], capture_output=True, text=True, timeout=120)
     tap.ok(pm.returncode == 0 and "canopen_check: PASS" in pm.stdout,
-           "canopen_check.py master: canopen's SDO client, PDO configuration, NMT and BaseNode402 bring the emulated "
+           "gustcue-canopen-check master: canopen's SDO client, PDO configuration, NMT and BaseNode402 bring the emulated "
            "drives to operation enabled and move them", [pm.stdout + pm.stderr])
 
 
 def replay_test(tap, tmp, log, msgs):
-    import importlib.machinery
-    import importlib.util
-    loader = importlib.machinery.SourceFileLoader("gustcue_canlog", CANLOG)
-    spec = importlib.util.spec_from_loader("gustcue_canlog", loader)
-    canlog = importlib.util.module_from_spec(spec)
-    loader.exec_module(canlog)
     chan = "gc-replay-%d" % os.getpid()
     listen = can.Bus(interface="virtual", channel=chan)
     ds, dbus, dlog = start_drives(chan, ["--interface", "virtual", "--channel", chan, "--initial-position",
@@ -882,17 +885,51 @@ def drive_unit_checks(tap):
 
 
 def cli_checks(tap):
-    drives = os.path.join(HERE, "gustcue_drives.py")
-    p = subprocess.run([PY, drives, "--help"], capture_output=True, text=True, timeout=30)
-    p2 = subprocess.run([PY, drives, "--interface", "virtual", "--fault", "3"], capture_output=True, text=True, timeout=30)
-    p3 = subprocess.run([PY, drives, "--interface", "virtual", "--channel", "x", "--duration", "0.3",
+    p = subprocess.run([DRIVES, "--help"], capture_output=True, text=True, timeout=30)
+    p2 = subprocess.run([DRIVES, "--interface", "virtual", "--fault", "3"], capture_output=True, text=True, timeout=30)
+    p3 = subprocess.run([DRIVES, "--interface", "virtual", "--channel", "x", "--duration", "0.3",
                          "--stop-heartbeat", "all@1"], capture_output=True, text=True, timeout=30)
     tap.ok(p.returncode == 0 and "--no-sync-response" in p.stdout and p2.returncode == 2 and "NODE@T" in p2.stderr
            and p3.returncode == 0 and "node 6: NMT boot-up" in p3.stderr and "gustcue-drives:" in p3.stderr,
-           "gustcue_drives.py command line: --help, a spec without @T refused (exit 2), a 0.3 s run on a virtual bus",
+           "gustcue-drives command line: --help, a spec without @T refused (exit 2), a 0.3 s run on a virtual bus",
            [p.stdout[-500:], p2.stderr, p3.stderr[-1500:]])
-    p4 = subprocess.run([PY, CANLOG, "verify", "/nonexistent.log"], capture_output=True, text=True, timeout=30)
+    p4 = subprocess.run([CANLOG, "verify", "/nonexistent.log"], capture_output=True, text=True, timeout=30)
     tap.ok(p4.returncode == 2 and "no such file" in p4.stderr, "gustcue-canlog verify: a missing log is exit 2", [p4.stderr])
+
+
+# ---- 4. the package -----------------------------------------------------------------------------------------
+def package_checks(tap):
+    """The gustcue_tools imported here is an installed copy of the tree's tools/gustcue_tools (not the tree found
+    through a path: a stale install would test old code), and the tree's launchers run the same package."""
+    inst = os.path.realpath(os.path.dirname(gustcue_tools.__file__))
+    tree = os.path.join(TOOLS, "gustcue_tools")
+    names = sorted(f for f in os.listdir(tree) if f.endswith(".py"))
+    differ = []
+    for f in names:
+        try:
+            with open(os.path.join(tree, f), "rb") as a, open(os.path.join(inst, f), "rb") as b:
+                if a.read() != b.read():
+                    differ.append(f)
+        except OSError as exc:
+            differ.append("%s: %s" % (f, exc))
+    extra = sorted(set(f for f in os.listdir(inst) if f.endswith(".py")) - set(names))
+    scripts = ["gustcue-canlog", "gustcue-drives", "gustcue-canopen-check", "gustcue-fit"]
+    no_script = [c for c in scripts if not os.access(os.path.join(BIN, c), os.X_OK)]
+    tap.ok(not inst.startswith(tree) and len(names) >= 5 and not differ and not extra and not no_script,
+           "the installed package: gustcue_tools from %s, its %d modules the tree's tools/gustcue_tools, console "
+           "scripts %s in %s" % (inst, len(names), ", ".join(scripts), BIN),
+           ["modules that differ from the tree's (run tests/can-venv.sh): %s" % differ, "extra: %s" % extra,
+            "missing scripts: %s" % no_script])
+    bad = []
+    for cmd in ("gustcue-canlog", "gustcue-drives", "gustcue-canopen-check"):
+        # -v: python names every module file it loads; the launcher must load the package beside it
+        p = subprocess.run([PY, "-v", os.path.join(TOOLS, cmd), "--help"], capture_output=True, text=True, timeout=30)
+        dirs = set(os.path.realpath(d) for d in re.findall(r"(/\S*/gustcue_tools)/\w+\.py\b", p.stderr))
+        if p.returncode != 0 or not p.stdout.startswith("usage: %s " % cmd) or dirs != {tree}:
+            bad.append("tools/%s --help: exit %d, package loaded from %s: %s"
+                       % (cmd, p.returncode, sorted(dirs), p.stdout[-300:] + p.stderr[-300:]))
+    tap.ok(not bad, "the source tree's launchers tools/gustcue-canlog, tools/gustcue-drives, "
+           "tools/gustcue-canopen-check run (--help) the package beside them, not the installed copy", bad)
 
 
 def main():
@@ -900,7 +937,8 @@ def main():
     ap.add_argument("--tap-start", type=int, default=1)
     args = ap.parse_args()
     tap = Tap(args.tap_start)
-    tap.comment("python %s, python-can %s, gustcue_drives on the 'virtual' interface" % (sys.version.split()[0], can.__version__))
+    tap.comment("python %s, python-can %s, gustcue_tools.drives on the 'virtual' interface; gustcue_tools from %s"
+                % (sys.version.split()[0], can.__version__, os.path.dirname(gustcue_tools.__file__)))
     sys.setswitchinterval(0.0005)  # the master, the drives and the recorder share the GIL
     t0 = time.monotonic()
     keep = os.environ.get("GUSTCUE_CAN_KEEP")  # a directory to leave the traces, CSV and logs in
@@ -917,6 +955,7 @@ def main():
                 del exc
         drive_unit_checks(tap)
         cli_checks(tap)
+        package_checks(tap)
     tap.comment("test_can_tools.py: %.1f s" % (time.monotonic() - t0))
     print("#TAPCOUNT %d %d" % (tap.n, tap.failed))
     return 1 if tap.failed else 0

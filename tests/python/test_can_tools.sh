@@ -1,13 +1,14 @@
 #!/bin/sh
-# The CAN tools without vcan: tools/gustcue_drives.py (six emulated CiA 402 CSP drives),
-# tools/gustcue-canlog (record / replay / verify) and tools/canopen_check.py (the independent check
+# The CAN tools of the package gustcue_tools without vcan: gustcue-drives (six emulated CiA 402 CSP
+# drives), gustcue-canlog (record / replay / verify) and gustcue-canopen-check (the independent check
 # with the `canopen` package), all on python-can's in-process 'virtual' interface (TAP: "ok N - name"
 # / "not ok N - name"). Run from the top of the source tree by tests/run-tests.sh; environment: BUILD
 # (default build), PYTHON (the python3 that makes the venv, default python3), CAN_PIP_TIMEOUT
 # (seconds for the install, default 300).
 #
 # 1. Makes (once) the venv $BUILD/can-venv with python-can 4.6.1 and canopen 2.4.1 from PyPI
-#    (tests/can-venv.sh, shared with tests/integration/test_vcan.sh). When the venv or the install is impossible
+#    (tests/can-venv.sh, shared with tests/integration/test_vcan.sh), and installs the package (pip install
+#    ./tools) into it, again when its files changed. When the venv or the install is impossible
 #    (no network, no venv module), prints "ok 1 - # SKIP ..." and exits 0.
 # 2. Runs tests/python/test_can_tools.py with the venv's python: the six drives and a scripted master at
 #    500 Hz, the recorded trace through `gustcue-canlog verify` (clean and corrupted copies) and

@@ -1,11 +1,11 @@
-#!/usr/bin/env python3
 """gustcue-canlog: record, replay and verify CANopen CiA 402 CSP traffic of gustcue's six drives.
 
-Needs python-can (tested with 4.6.1 from PyPI and Debian 12's 4.1.0); run it with the venv's python,
-which tests/python/test_can_tools.sh makes:
+Needs python-can (tested with 4.6.1 from PyPI and Debian 12's 4.1.0): the command gustcue-canlog of the
+venv that tests/can-venv.sh makes (build/can-venv/bin/gustcue-canlog, the package installed there), or
+the source tree's launcher tools/gustcue-canlog run with that venv's python:
 
-    build/can-venv/bin/python tools/gustcue-canlog record -o run.log --channel vcan0 --duration 10
-    build/can-venv/bin/python tools/gustcue-canlog replay run.log --channel vcan0 [--no-timing] [--only master]
+    build/can-venv/bin/gustcue-canlog record -o run.log --channel vcan0 --duration 10
+    build/can-venv/bin/gustcue-canlog replay run.log --channel vcan0 [--no-timing] [--only master]
     build/can-venv/bin/python tools/gustcue-canlog verify run.log --nodes 1..6 --sync-period-us 2000 \\
         [--counts-per-m N --offset-m X --legs run.csv]
 
@@ -54,8 +54,7 @@ import sys
 import threading
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
-import gustcue_drives as gd  # noqa: E402  (constants and names only)
+from . import drives as gd  # constants and names only
 
 try:
     import can
@@ -72,7 +71,7 @@ REF_TPDO_MAP = [0x60410010, 0x60640020]
 def need_can():
     if can is None:
         sys.exit("gustcue-canlog: python-can is not importable; run with the venv's python "
-                 "(build/can-venv/bin/python tools/gustcue-canlog ...; tests/python/test_can_tools.sh makes it)")
+                 "(build/can-venv/bin/gustcue-canlog ...; tests/can-venv.sh makes it)")
 
 
 def open_bus(args):
@@ -911,7 +910,7 @@ def cmd_verify(args):
 def main(argv=None):
     p = argparse.ArgumentParser(prog="gustcue-canlog", description=__doc__.split("\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                epilog="Run with the venv's python: build/can-venv/bin/python tools/gustcue-canlog ...")
+                                epilog="Needs python-can: build/can-venv/bin/gustcue-canlog ... (tests/can-venv.sh makes the venv)")
     sub = p.add_subparsers(dest="cmd", required=True)
 
     def bus_args(q):

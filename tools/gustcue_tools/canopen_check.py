@@ -1,27 +1,28 @@
-#!/usr/bin/env python3
 """canopen_check: checks gustcue's CAN traffic with an independent CANopen implementation, the
 `canopen` package (PyPI, MIT), without vcan (python-can's in-process 'virtual' bus).
 
-Run it with the venv's python (python-can and canopen; tests/python/test_can_tools.sh makes the venv):
+Needs python-can and canopen: the command gustcue-canopen-check of the venv that tests/can-venv.sh
+makes (the package installed there), or the source tree's launcher tools/gustcue-canopen-check run with
+that venv's python:
 
-  build/can-venv/bin/python tools/canopen_check.py replay TRACE [--nodes 1..6] [--require-agreement]
+  build/can-venv/bin/gustcue-canopen-check replay TRACE [--nodes 1..6] [--require-agreement]
       The master's frames of a recorded trace (NMT, SYNC, RPDO1 0x200+id, SDO requests 0x600+id) are
       played, in order, into six canopen LocalNode drives: canopen's NMT slave, SDO server (with its
       own object dictionary and type checks) and PDO decoding (RPDO1/TPDO1 read from the mapping the
       master configured), plus a CiA 402 state machine and CSP position written here, separately
-      from tools/gustcue_drives.py, from the CiA 402 transition table. LocalNode does not act on
+      from gustcue_tools.drives, from the CiA 402 transition table. LocalNode does not act on
       SYNC by itself: here each SYNC applies the RPDO1 received before it and sends TPDO1.
       Passes when every node reaches operation enabled (statusword 0x27 under mask 0x6F) after the
       controlword sequence, and every SDO transfer that the recorded drives acknowledged is
       acknowledged by canopen too. Also reports (and with --require-agreement requires) that the
       recorded drives' TPDO1 statuswords agree with the independent ones, SYNC by SYNC.
 
-  build/can-venv/bin/python tools/canopen_check.py master [--with-drives] [--interface I --channel C]
+  build/can-venv/bin/gustcue-canopen-check master [--with-drives] [--interface I --channel C]
       canopen as the master: RemoteNode/BaseNode402 per node reads and writes the drives' objects by
       SDO (expedited and segmented), reads and re-writes the PDO configuration with canopen's own
       CiA 301 sequence, starts the nodes by NMT, sends SYNC and then every RPDO1 at 500 Hz, drives
       each node to operation enabled with canopen's CiA 402 state machine, moves the targets and
-      checks the position actual in TPDO1. --with-drives starts tools/gustcue_drives.py's drives in
+      checks the position actual in TPDO1. --with-drives starts gustcue_tools.drives's drives in
       this process on a virtual bus; otherwise the drives must be on --interface/--channel (e.g.
       socketcan vcan0 inside tests/integration/vm/run-in-vm.sh).
 
@@ -42,8 +43,8 @@ try:
     import canopen
     from canopen import objectdictionary as cod
 except ImportError as exc:  # pragma: no cover
-    sys.stderr.write("canopen_check: %s; run with the venv's python (build/can-venv/bin/python), which has "
-                     "python-can and canopen (tests/python/test_can_tools.sh makes it)\n" % exc)
+    sys.stderr.write("canopen_check: %s; run the venv's command (build/can-venv/bin/gustcue-canopen-check), which "
+                     "has python-can and canopen (tests/can-venv.sh makes it)\n" % exc)
     sys.exit(2)
 
 SW_MASKS = [("NOT READY TO SWITCH ON", 0x4F, 0x00), ("SWITCH ON DISABLED", 0x4F, 0x40),
@@ -142,7 +143,7 @@ def make_od(node_id):
     return od
 
 
-# ---- CiA 402 device side, from the transition table (independent of gustcue_drives.py) ----------------
+# ---- CiA 402 device side, from the transition table (independent of gustcue_tools.drives) ----------------
 SOD, RTSO, SO, OE, QSA, FRA, FAULT = "SWITCH ON DISABLED", "READY TO SWITCH ON", "SWITCHED ON", \
     "OPERATION ENABLED", "QUICK STOP ACTIVE", "FAULT REACTION ACTIVE", "FAULT"
 STATUSWORD = {"NOT READY TO SWITCH ON": 0x00, SOD: 0x40, RTSO: 0x21, SO: 0x23, OE: 0x27, QSA: 0x07, FRA: 0x0F, FAULT: 0x08}
@@ -436,15 +437,14 @@ def master(args):
     P = Problems()
     ds = None
     if args.with_drives:
-        sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
-        import gustcue_drives as gd
+        from . import drives as gd
         args.interface = "virtual"
         args.channel = "canopen-master-%d" % os.getpid()
         cfg = gd.DriveConfig(nodes=nodes, initial_positions=[1000 * n for n in nodes], verbose=1 if args.verbose else 0)
         dbus = can.Bus(interface="virtual", channel=args.channel)
     print("canopen_check master: canopen %s, python-can %s, %s %s%s" % (
         canopen.__version__, can.__version__, args.interface, args.channel,
-        ", drives: tools/gustcue_drives.py in this process" if args.with_drives else ""))
+        ", drives: gustcue_tools.drives in this process" if args.with_drives else ""))
     net = canopen.Network()
     net.connect(interface=args.interface, channel=args.channel)
     rn = {}
@@ -594,7 +594,7 @@ def master(args):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="canopen_check.py", description=__doc__.split("\n")[0],
+    p = argparse.ArgumentParser(prog="gustcue-canopen-check", description=__doc__.split("\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("replay", help="replay a recorded master trace into canopen LocalNodes")
@@ -607,7 +607,7 @@ def main(argv=None):
     m.add_argument("--nodes", default="1..6")
     m.add_argument("--interface", default="socketcan")
     m.add_argument("--channel", default="vcan0")
-    m.add_argument("--with-drives", action="store_true", help="start tools/gustcue_drives.py's drives in-process on a virtual bus")
+    m.add_argument("--with-drives", action="store_true", help="start gustcue_tools.drives's drives in-process on a virtual bus")
     m.add_argument("--period-ms", type=int, default=2, help="SYNC period (default 2 ms = 500 Hz)")
     m.add_argument("--timeout-scale", type=float, default=1.0,
                    help="multiplies canopen BaseNode402's state-change timeouts (0.4 s per step) and the waits here; "

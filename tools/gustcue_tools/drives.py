@@ -1,9 +1,9 @@
-#!/usr/bin/env python3
-"""gustcue_drives: six emulated CANopen CiA 402 drives in cyclic synchronous position (CSP) mode.
+"""gustcue-drives: six emulated CANopen CiA 402 drives in cyclic synchronous position (CSP) mode.
 
-Run it with the venv's python (python-can from PyPI; see tests/python/test_can_tools.sh, which makes the venv):
+Needs python-can (from PyPI): the command gustcue-drives of the venv that tests/can-venv.sh makes (the
+package installed there), or the source tree's launcher tools/gustcue-drives run with that venv's python:
 
-    build/can-venv/bin/python tools/gustcue_drives.py --interface socketcan --channel vcan0
+    build/can-venv/bin/gustcue-drives --interface socketcan --channel vcan0
 
 Each emulated drive (node ids 1..6 by default, --nodes) behaves like a CiA 301/402 servo drive:
 
@@ -1178,11 +1178,11 @@ class DriveSet:
 # ---- command line ---------------------------------------------------------------------------------------------
 def make_parser():
     p = argparse.ArgumentParser(
-        prog="gustcue_drives.py",
+        prog="gustcue-drives",
         description="Six emulated CANopen CiA 402 drives in cyclic synchronous position mode.",
         epilog="Fault injection times are seconds after the first SYNC ('250ms' also works); NODE is an id "
                "or 'all'. Control file lines: 'ACTION NODE[@T][:CODE]' with ACTION one of " + ", ".join(ACTIONS)
-               + ". Run with the venv's python: build/can-venv/bin/python tools/gustcue_drives.py ...")
+               + ". Needs python-can: build/can-venv/bin/gustcue-drives ... (tests/can-venv.sh makes the venv)")
     p.add_argument("--interface", default="socketcan", help="python-can interface (default socketcan; "
                    "'virtual' is in-process only)")
     p.add_argument("--channel", default="vcan0", help="python-can channel (default vcan0)")
@@ -1256,15 +1256,15 @@ def main(argv=None):
     except ValueError as exc:
         p.error(str(exc))
     if can is None:
-        sys.exit("gustcue_drives: python-can is not importable; run with the venv's python "
-                 "(build/can-venv/bin/python, made by tests/python/test_can_tools.sh)")
+        sys.exit("gustcue-drives: python-can is not importable; run the venv's command "
+                 "(build/can-venv/bin/gustcue-drives, made by tests/can-venv.sh)")
     kw = {}
     if args.bitrate:
         kw["bitrate"] = args.bitrate
     try:
         bus = can.Bus(interface=args.interface, channel=args.channel, **kw)
     except Exception as exc:  # noqa: BLE001 - python-can raises many kinds
-        sys.exit("gustcue_drives: cannot open %s channel %s: %s" % (args.interface, args.channel, exc))
+        sys.exit("gustcue-drives: cannot open %s channel %s: %s" % (args.interface, args.channel, exc))
     ds = DriveSet(bus, cfg)
     ds.install_signal_handlers()
     stop = {"sig": None}

@@ -1,6 +1,6 @@
 # lib.sh: helpers for the vcan scenarios (sourced by tests/integration/vcan/scenarios.sh; POSIX sh). A scenario
 # is: its own plugin.conf, candump recording vcan with error frames, gustcue-host flying the plugin in
-# real time against the six emulated drives (tools/gustcue_drives.py, one process for all the
+# real time against the six emulated drives (tools/gustcue-drives, one process for all the
 # scenarios of a run: its python start-up takes 10-20 s under TCG; faults are injected through its
 # control file, and every scenario starts with "resume all"). What a scenario produced is copied
 # into $VC_OUT/NAME/ for tests/integration/vcan/vcan_check.py, which makes the assertions (outside the VM: only
@@ -83,7 +83,7 @@ vc_drives_start() {
     t0=$(date +%s)
     # --realistic-status: bit 12 (drive follows the command value) in CSP operation enabled, as real
     # drives set it; the plugin waits for it before it engages.
-    "$VC_PY" tools/gustcue_drives.py --interface socketcan --channel "$VC_IF" --initial-position "$VC_INIT" \
+    "$VC_PY" tools/gustcue-drives --interface socketcan --channel "$VC_IF" --initial-position "$VC_INIT" \
         --realistic-status --control "$VC_WORK/control" 2>"$VC_WORK/drives.log" &
     VC_DRIVES=$!
     VC_PIDS="$VC_PIDS $VC_DRIVES"

@@ -7,8 +7,9 @@ OUT/NAME/ holds one scenario's plugin.conf, scenario.env, host.csv (gustcue-host
 host.err, trace.log (candump -L of the bus, error frames included) and drives.log. Prints one line
 per assertion, "ok - TEXT" or "not ok - TEXT: WHY", and "# ..." lines with the measured figures;
 exits 1 when an assertion failed. Runs outside the VM (it needs no vcan): the recorded trace is
-checked with tools/gustcue-canlog verify and tools/canopen_check.py replay (run with VPY, the venv's
-python) and by the checks below, which read the trace and the host CSV directly.
+checked with tools/gustcue-canlog verify and tools/gustcue-canopen-check replay (the source tree's
+launchers of the gustcue_tools package, run with VPY, the venv's python) and by the checks below, which
+read the trace and the host CSV directly.
 
 --vm: the scenarios ran under QEMU's software emulation (TCG), whose timing means nothing: the SYNC
 jitter bound is loosened (from every interval within verify's 10 % of the period to 99 % of them
@@ -365,7 +366,7 @@ def check_bus_timing(R, rep):
 
 
 def run_canopen_replay(R, rep):
-    p = subprocess.run([R.args.python, "tools/canopen_check.py", "replay", os.path.join(R.dir, "trace.log"),
+    p = subprocess.run([R.args.python, "tools/gustcue-canopen-check", "replay", os.path.join(R.dir, "trace.log"),
                         "--nodes", ",".join(map(str, R.nodes))],
                        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, universal_newlines=True)
     with open(os.path.join(R.dir, "canopen_check.txt"), "w") as f:
