@@ -23,7 +23,7 @@ that the source tree's launchers (tools/gustcue-canlog ...) run the same package
 2. The fault run: refused SDO transfers with their abort codes; injected faults (command line
    syntax, control file, SIGUSR1) seen by the scripted master: heartbeat timeout, EMCY codes, the
    fault bit and a fault reset, the SYNC response stopping, a consumer heartbeat timeout; the lag
-   following mode; verify flagging the faults. Heartbeat consumers here allow 3 x the producer time
+   following mode; verify listing exactly the fault run's violations. Heartbeat consumers here allow 3 x the producer time
    (HB_FACTOR): on a loaded two-core machine the drives' Python thread can starve for ~100 ms.
 3. Drive objects driven directly (quick stop, 3 + 4, --max-step, --rpdo-timeout, --factory-pdo
    empty, --realistic-status, NMT stop / reset node, silence), and the command lines.
@@ -303,6 +303,66 @@ def run_verify(log, legs=None, extra=()):
     cmd += list(extra)
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     return p.returncode, p.stdout + p.stderr
+
+
+# What verify must list for the fault run, each exactly once, as "N. [t=T] TEXT" lines after "VIOLATIONS (N):".
+# Its rules (REFERENCE section 7) say nothing about a drive's own TPDO1, so node 5's --no-sync-response is
+# no violation: the "Feedback (TPDO1, information)" count shows it.
+FAULT_VIOLATIONS = [
+    r"node 1: SDO read 0x2000:00 aborted: 0x06020000 ",
+    r"node 1: SDO read 0x60C2:05 aborted: 0x06090011 ",
+    r"node 1: SDO write 0x6060:00 aborted: 0x06090030 ",
+    r"node 1: SDO write 0x6041:00 aborted: 0x06010002 ",
+    r"node 1: SDO write 0x6060:00 aborted: 0x06070010 ",
+    r"node 1: SDO write 0x1600:01 aborted: 0x06010000 ",
+    r"node 1: SDO write 0x1A00:00 aborted: 0x06010000 ",
+    r"node 2: heartbeat lost: none for the last [0-9.]+ ms of the trace",
+    r"node 1: EMCY 0x8130 \(life guard / heartbeat error\)",
+    r"node 3: EMCY 0x4200 \(temperature\)",
+    r"node 3: EMCY 0x3200 \(voltage\)",
+    r"node 4: EMCY 0x1000 \(generic error\)",
+    r"node 6: EMCY 0x2300 \(output current\)",
+]
+# Tolerated besides them (and listed as comments): a heartbeat gap within the trace, the drives' Python thread
+# starving on a loaded machine (see HB_FACTOR).
+STARVED_HEARTBEAT = r"node [1-6]: heartbeat lost: none for [0-9.]+ ms after "
+
+
+def fault_verify_problems(rc, out):
+    """(problems, notes) of verify's report on the fault run: its exit status and summary, each violation
+    line matched by exactly one FAULT_VIOLATIONS pattern and each pattern by exactly one line, and node 5's
+    TPDO1 count well below the other drives' (its SYNC response stopped at 0.7 s of a ~1.9 s run)."""
+    problems, notes = [], []
+    lines = out.splitlines()
+    head = [i for i, l in enumerate(lines) if re.match(r"VIOLATIONS \(\d+\):$", l)]
+    if len(head) != 1:
+        return ["no single 'VIOLATIONS (N):' line in the report"], notes
+    i = head[0] + 1
+    viol = []
+    while i < len(lines) and not lines[i].startswith("verify:"):
+        m = re.match(r"\s+\d+\. (?:\[t=[^]]*\] )?(.*)$", lines[i])
+        if m:
+            viol.append(m.group(1))
+        i += 1
+    n_head = int(re.search(r"\d+", lines[head[0]]).group())
+    if rc != 1 or n_head != len(viol) or out.rstrip().splitlines()[-1] != "verify: FAIL, %d violations" % len(viol):
+        problems.append("exit %d, %d violations in the header, %d listed, last line %r"
+                        % (rc, n_head, len(viol), lines[-1] if lines else ""))
+    for pat in FAULT_VIOLATIONS:
+        hits = [v for v in viol if re.match(pat, v)]
+        if len(hits) != 1:
+            problems.append("%d violations match %r (expected 1): %s" % (len(hits), pat, hits))
+    for v in viol:
+        if not any(re.match(pat, v) for pat in FAULT_VIOLATIONS):
+            if re.match(STARVED_HEARTBEAT, v):
+                notes.append("tolerated (drives thread starved): %s" % v)
+            else:
+                problems.append("unexpected violation: %s" % v)
+    tpdo = dict((int(n), int(c)) for n, c in re.findall(r"(?m)^  node (\d): (\d+) TPDO1 in operation enabled", out))
+    others = [tpdo.get(n, 0) for n in NODES if n != 5]
+    if sorted(tpdo) != NODES or not 0 < tpdo[5] < 0.6 * min(others):
+        problems.append("TPDO1 counts per node %s: node 5's should be well below the others'" % tpdo)
+    return problems, notes
 
 
 def write_log(path, msgs):
@@ -749,13 +809,14 @@ def fault_run(tap, tmp):
     tap.ok(not bad and total > 400 and strict > 0.9 * total and 100 < maxerr < 5000,
            "--follow lag --lag-ms 8: position actual moves part of the way to the target each SYNC (%d periods, "
            "max following error %d counts = %.2f mm)" % (total, maxerr, maxerr / CPM * 1e3), bad[:5])
-    # verify flags the faults
+    # verify lists exactly the faults
     rc, out = run_verify(log)
-    need = ["node 2: heartbeat lost", "node 3: EMCY 0x4200", "node 4: EMCY 0x1000", "node 6: EMCY 0x2300",
-            "node 1: EMCY 0x8130", "node 5: no RPDO1" if False else "node 5"]
-    miss = [s for s in need if s not in out]
-    tap.ok(rc == 1 and not miss, "gustcue-canlog verify fails the fault run and lists the heartbeat loss and each EMCY",
-           ["missing: %s" % miss, out])
+    problems, notes = fault_verify_problems(rc, out)
+    for line in notes:
+        tap.comment(line)
+    tap.ok(not problems, "gustcue-canlog verify fails the fault run with exactly its %d violations: the 7 refused SDO "
+           "transfers, node 2's heartbeat lost, the 5 EMCYs with a non-zero code (not the 3 resets 0x0000); node 5's "
+           "stopped SYNC response shows in its TPDO1 count" % len(FAULT_VIOLATIONS), problems + [out])
     with open(dlog_path) as f:
         dl = f.read()
     want_log = ["node 2: heartbeat producer stopped (injected)", "node 4: CiA 402 operation enabled -> fault reaction active",
