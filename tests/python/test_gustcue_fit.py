@@ -2,7 +2,9 @@
 """Tests of tools/gustcue-fit, printed as TAP ("ok N - name" / "not ok N - name"); exit 1 if any failed.
 Run by tests/python/test_fit.sh with /usr/bin/python3 (Debian's numpy/scipy/matplotlib). Environment: BUILD
 (where gustcue-host and gustcue.so are, default build), GUSTCUE_FIT_TEST_CONF (the plugin.conf the
-fitted lines are put into, default the tree's).
+fitted lines are put into, default the tree's). The tests run the source tree's launcher tools/gustcue-fit
+(it imports the package gustcue_tools beside it); the last one installs the package (pip install ./tools,
+offline, into a venv over this python's numpy and scipy) and runs its console script gustcue-fit.
 
 Synthetic data: white Gaussian noise through a 4th-order Butterworth low-pass at 30 rad/s is the gust
 x; the output is y = G x + 0.4 G v, G the true transfer function and v an independent copy of the same
@@ -106,6 +108,35 @@ def stderr_of(out, form, name):
 def snippet(out):
     m = re.search(r"^\[augmentation\]$", out, re.M)
     return out[m.start():] if m else ""
+
+
+def install_tools(tmp):
+    """pip install ./tools (from a copy: setuptools builds in the source directory) into a venv of this python
+    that sees its site packages (numpy, scipy), offline with its pip, setuptools and wheel. Returns (venv,
+    None), or (None, why) when this python lacks what that needs; a failed install raises."""
+    venv = os.path.join(tmp, "venv")
+    vpy = os.path.join(venv, "bin", "python")
+    need = "import importlib.util as u; assert all(u.find_spec(m) for m in ('pip', 'setuptools', 'wheel'))"
+    made = subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", "--without-pip", venv],
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=120)
+    if made.returncode != 0:
+        return None, "%s -m venv failed: %s" % (sys.executable, made.stdout.strip()[-200:])
+    probe = subprocess.run([vpy, "-c", need], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    if probe.returncode != 0:
+        return None, "%s has no pip, setuptools and wheel to install offline with (apt-get install python3-pip " \
+            "python3-setuptools python3-wheel)" % sys.executable
+    src = os.path.join(tmp, "tools-src")
+    os.mkdir(src)
+    for f in ("pyproject.toml", "README.md"):
+        shutil.copy(os.path.join(TOP, "tools", f), src)
+    shutil.copytree(os.path.join(TOP, "tools", "gustcue_tools"), os.path.join(src, "gustcue_tools"),
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    p = subprocess.run([vpy, "-m", "pip", "install", "-q", "--disable-pip-version-check", "--no-deps",
+                        "--no-build-isolation", "--no-index", src],
+                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
+    if p.returncode != 0:
+        raise RuntimeError("pip install ./tools failed (rc %d):\n%s" % (p.returncode, p.stdout))
+    return venv, None
 
 
 def main():
@@ -303,6 +334,27 @@ def main():
             sn = snippet(out)
             good = rc == 0 and abs(f.get("K", 0) / -6.0 - 1) < TOL_K and "updraft" in sn and "tf_gain = -" in sn
             tap(good, name, ["K = %s" % f.get("K")] + ([] if good else [out, err]))
+        except Exception:
+            tap(False, name, [traceback.format_exc()])
+
+        # (7) the installed package gives the same command
+        name = "pip install ./tools into a venv: its gustcue-fit (the installed gustcue_tools) prints what " \
+            "tools/gustcue-fit does"
+        try:
+            path, out = outs[(65.0, 10.0)]
+            venv, why = install_tools(tmp)
+            if venv is None:
+                skip(name, why)
+            else:
+                p = subprocess.run([os.path.join(venv, "bin", "gustcue-fit"), path, "--forms", "tf2"],
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, timeout=120)
+                loc = subprocess.run([os.path.join(venv, "bin", "python"), "-c",
+                                      "import gustcue_tools.fit as f, os; print(os.path.realpath(f.__file__))"],
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp, timeout=60)
+                where = loc.stdout.strip()
+                good = p.returncode == 0 and p.stdout == out and where.startswith(os.path.realpath(venv) + os.sep)
+                tap(good, name, ["gustcue_tools.fit from %s; rc %d" % (where, p.returncode)]
+                    + ([] if good else [p.stdout, p.stderr, "tools/gustcue-fit printed:", out]))
         except Exception:
             tap(False, name, [traceback.format_exc()])
     finally:
