@@ -12,7 +12,7 @@ that the source tree's launchers (tools/gustcue-canlog ...) run the same package
    about 2 s driving the controlword sequence and then leg-length targets), a recorder writing a
    candump .log. Checks boot-up, SDO answers, operation enabled, exact following, heartbeats; then
    `gustcue-canlog verify` on the trace (passes, also as .asc), on corrupted copies (a missing RPDO,
-   a late RPDO, a wrong target, a heartbeat gap: each flagged), and canopen_check.py on the trace
+   a late RPDO, a wrong target, a heartbeat gap: each flagged), and gustcue-canopen-check on the trace
    (replay into canopen LocalNodes) and as a canopen master against the drives.
    The scripted master stamps its SYNC and RPDO1 frames with their scheduled times (python-can's
    virtual bus, preserve_timestamps): in one Python process the master shares the GIL with six

@@ -7,8 +7,7 @@
 # (seconds for the install, default 300).
 #
 # 1. Makes (once) the venv $BUILD/can-venv with python-can 4.6.1 and canopen 2.4.1 from PyPI
-#    (tests/can-venv.sh, shared with tests/integration/test_vcan.sh), and installs the package (pip install
-#    ./tools) into it, again when its files changed. When the venv or the install is impossible
+#    (tests/can-venv.sh, shared with tests/integration/test_vcan.sh). When the venv or the install is impossible
 #    (no network, no venv module), prints "ok 1 - # SKIP ..." and exits 0.
 # 2. Runs tests/python/test_can_tools.py with the venv's python: the six drives and a scripted master at
 #    500 Hz, the recorded trace through `gustcue-canlog verify` (clean and corrupted copies) and
