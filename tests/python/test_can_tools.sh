@@ -1,6 +1,6 @@
 #!/bin/sh
-# The CAN tools without vcan: tools/gustcue_drives.py (six emulated CiA 402 CSP drives),
-# tools/gustcue-canlog (record / replay / verify) and tools/canopen_check.py (the independent check
+# The CAN tools of the package gustcue_tools without vcan: gustcue-drives (six emulated CiA 402 CSP
+# drives), gustcue-canlog (record / replay / verify) and gustcue-canopen-check (the independent check
 # with the `canopen` package), all on python-can's in-process 'virtual' interface (TAP: "ok N - name"
 # / "not ok N - name"). Run from the top of the source tree by tests/run-tests.sh; environment: BUILD
 # (default build), PYTHON (the python3 that makes the venv, default python3), CAN_PIP_TIMEOUT
