@@ -1,7 +1,7 @@
 #!/bin/sh
 # The vcan integration tests (issue 5): the plugin, flown by gustcue-host with [can] enabled on a
-# virtual CAN interface, against six emulated CiA 402 CSP drives (tools/gustcue_drives.py), the bus
-# recorded with candump and checked by tools/gustcue-canlog verify, tools/canopen_check.py replay and
+# virtual CAN interface, against six emulated CiA 402 CSP drives (tools/gustcue-drives), the bus
+# recorded with candump and checked by tools/gustcue-canlog verify, tools/gustcue-canopen-check replay and
 # tests/integration/vcan/vcan_check.py: start-up, the enable sequence, SYNC timing, one RPDO1 per drive and cycle
 # carrying the host's legs, the engage ramp, faults (heartbeat loss, EMCY, drive fault, bus-off) ->
 # PARKING -> FAULT with the right bits, the host watchdog -> PARKED, recovery on the host's RESET,

@@ -11,7 +11,7 @@
 #    (no network, no venv module), prints "ok 1 - # SKIP ..." and exits 0.
 # 2. Runs tests/python/test_can_tools.py with the venv's python: the six drives and a scripted master at
 #    500 Hz, the recorded trace through `gustcue-canlog verify` (clean and corrupted copies) and
-#    through canopen_check.py, fault injection (about 15-20 s in all). Also passes with Debian 12's
+#    through gustcue-canopen-check, fault injection (about 15-20 s in all). Also passes with Debian 12's
 #    python-can 4.1.0 (BUILD pointing at a venv that has it).
 # POSIX sh; python only inside the venv.
 set -u

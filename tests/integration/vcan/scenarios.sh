@@ -5,7 +5,7 @@
 # show is the checker's business), 1 otherwise.
 #
 # Each scenario: the plugin (gustcue-host + gustcue.so, [can] enabled on $VC_IF) against six emulated
-# CiA 402 drives (tools/gustcue_drives.py, one process for the whole run, started at the park pose),
+# CiA 402 drives (tools/gustcue-drives, one process for the whole run, started at the park pose),
 # everything on the bus recorded by candump. Times T are seconds after the scenario's first SYNC (the
 # host's frame 0, as this script sees it on the bus: faults are injected through the drives' control
 # file or with cansend at T; tests/integration/vcan/vcan_check.py takes the real times from the trace). ACTIVE

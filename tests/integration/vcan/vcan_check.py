@@ -375,7 +375,7 @@ def run_canopen_replay(R, rep):
     fails = [l for l in lines if l.startswith("FAIL")]
     enabled = [l for l in lines if l.startswith("PASS") and "enabled" in l.lower()]
     rep.check(p.returncode == 0 and lines and lines[-1] == "canopen_check: PASS" and enabled,
-              "%s: canopen_check.py replay: the canopen package's drives reach Operation enabled" % R.name,
+              "%s: gustcue-canopen-check replay: the canopen package's drives reach Operation enabled" % R.name,
               "exit %d: %s" % (p.returncode, "; ".join(fails[:3]) or (lines[-1] if lines else "no output")))
 
 
