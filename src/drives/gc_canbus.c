@@ -10,6 +10,12 @@
 
 #define ALL_NODES ((1u << GC_CANBUS_NODES) - 1u)
 
+double gc_canbus_startup_bound_s(const gc_canbus_params *params)
+{
+    const double attempt_s = (params->boot_timeout_ms + 64.0 * params->sdo_timeout_ms) * 1e-3 + 0.1;
+    return (1.0 + params->startup_retries) * attempt_s + 1.0;
+}
+
 const char *gc_canbus_phase_name(gc_canbus_phase ph)
 {
     switch (ph) {

@@ -166,6 +166,11 @@ int gc_canbus_cycle(gc_canbus *bus, uint64_t now_us, int enable, const double le
  * attempt count and message cleared. */
 void gc_canbus_restart(gc_canbus *bus);
 
+/* The longest one whole start-up (RESET to RUNNING or ERROR) of params may take, s: every attempt's
+ * boot-up wait and 64 SDO timeouts (more than one node's start-up sequence has requests) one after
+ * another plus 0.1 s, and a second more. */
+double gc_canbus_startup_bound_s(const gc_canbus_params *params);
+
 /* "reset", "boot", "config", "start", "running", "error". */
 const char *gc_canbus_phase_name(gc_canbus_phase ph);
 
