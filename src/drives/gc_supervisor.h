@@ -21,16 +21,17 @@
  *
  * gc_supervisor_step_drives is that step on the bus's status (gc_canbus_status of the last cycle): it
  * maps the bus's faults to the drives it acts on and to GUSTCUE_FAULT_* bits, and latches them:
- *   - drive_faults: the bus's faulted drives; every drive when the start-up failed (bus phase ERROR) or
- *     CONNECTING has lasted longer than startup_bound_s + GC_SUPERVISOR_ENABLE_S (then the drives that
- *     are not in Operation enabled, GUSTCUE_FAULT_STARTUP); none in FAULT and PARKED (a RESET always
- *     tries again: what still holds then parks at once from CONNECTING); in the first
- *     GC_SUPERVISOR_FAULT_RESET_S of CONNECTING a drive's own fault alone (statusword, EMCY) does not
- *     count: the enable sequence is resetting it;
+ *   - the drives acted on (drive_faults): those the bus reports faulted; every drive once the start-up
+ *     failed (bus phase ERROR); once CONNECTING has lasted longer than startup_bound_s +
+ *     GC_SUPERVISOR_ENABLE_S also those not in Operation enabled (every drive if none is missing), with
+ *     GUSTCUE_FAULT_STARTUP; none in FAULT and PARKED (a RESET always tries again: what still holds then
+ *     parks at once from CONNECTING); in the first GC_SUPERVISOR_FAULT_RESET_S of CONNECTING a drive's
+ *     own fault alone (statusword, EMCY) does not count: the enable sequence is resetting it;
  *   - fault_bits: the causes and legs that hold now (the watchdog too), and while PARKING, FAULT or
  *     PARKED also those latched when PARKING began and (after a fault) the drive faults added while
  *     parking; re-entering CONNECTING clears the latch, and restarts the bus's start-up when what was
- *     latched was a lost node, a bus-off or a failed start-up (a drive's own fault is reset by enabling).
+ *     latched was a lost node, a bus-off or a failed start-up, or the bus is in ERROR (a drive's own
+ *     fault is reset by enabling).
  */
 #ifndef GC_SUPERVISOR_H
 #define GC_SUPERVISOR_H
