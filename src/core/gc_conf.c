@@ -146,35 +146,19 @@ static void fail(parse_state *s, int line, int key, const char *fmt, const char 
         gc_errf(s->err, s->err_len, "%s:%d: %s", s->path, line, msg);
 }
 
-static int section_known(const char *name)
-{
-    for (int k = 0; k < K_COUNT; k++)
-        if (strcmp(KEYS[k].section, name) == 0)
-            return 1;
-    return 0;
-}
+static const char *const SECTIONS[] = {"motion", "turbulence", "augmentation", "washout", "platform", "can"};
 
-/* inih reader: counts lines, refuses lines longer than inih's buffer and checks [section] headers
- * (they must start in column 1, since inih reads an indented line as a continuation, and name a
- * known section, even one without keys). */
-static char *read_line(char *str, int num, void *stream)
+/* The reader's report of a raw line (see gc_ini_read_line). */
+static void on_line_problem(void *user, const gc_ini_lines *r, gc_ini_problem what, const char *detail)
 {
-    parse_state *s = stream;
-    if (!gc_ini_fgets(str, num, &s->in))
-        return NULL;
-    if (s->in.too_long) {
-        char d[32];
-        snprintf(d, sizeof d, "%d", num - 2);
-        fail(s, s->in.line, -1, "line is longer than %s characters; split a long list over indented lines", d);
-    }
-    char name[64];
-    const int header = gc_ini_header(str, name, sizeof name);
-    if (header < 0)
-        fail(s, s->in.line, -1, "a [section] header must start in column 1%s", "");
-    else if (header > 0 && !section_known(name))
-        fail(s, s->in.line, -1, "unknown section [%s] (known: motion turbulence augmentation washout platform can)",
-             name);
-    return str;
+    parse_state *s = user;
+    if (what == GC_INI_TOO_LONG)
+        fail(s, r->line, -1, "line is longer than %s characters; split a long list over indented lines", detail);
+    else if (what == GC_INI_HEADER_INDENTED)
+        fail(s, r->line, -1, "a [section] header must start in column 1%s", "");
+    else if (what == GC_INI_UNKNOWN_SECTION)
+        fail(s, r->line, -1, "unknown section [%s] (known: motion turbulence augmentation washout platform can)",
+             detail);
 }
 
 static int find_key(const char *section, const char *name, int *section_known)
@@ -668,7 +652,11 @@ int gc_conf_load(gc_conf *c, const char *path, char *err, size_t err_len)
         gc_errf(err, err_len, "%s: cannot open: %s", s->path, path ? strerror(errno) : "no path");
         goto out;
     }
-    const int ini_rc = ini_parse_stream(read_line, s, on_key, s);
+    s->in.sections = SECTIONS;
+    s->in.n_sections = (int)(sizeof SECTIONS / sizeof SECTIONS[0]);
+    s->in.report = on_line_problem;
+    s->in.user = s;
+    const int ini_rc = ini_parse_stream(gc_ini_read_line, &s->in, on_key, s);
     /* inih returns the first line it found wrong (a syntax error, or a line our handler refused);
      * a syntax error before our first error is the one to report */
     if (ini_rc < 0 || (ini_rc > 0 && (!s->failed || ini_rc < s->fail_line))) {

@@ -76,10 +76,9 @@ static const char *const SECTIONS[] = {"aircraft", "mass", "geometry", "pilot", 
 
 typedef struct parse_state {
     const char *path;
-    gc_ini_lines in;              /* the file and the line the reader returned last */
+    gc_ini_lines in;              /* the file, the line the reader returned last, each section's first line */
     gc_aircraft *a;
     int key_line[NKEYS];          /* 0 = not given */
-    int section_line[NSECTIONS];  /* first header line of each section, 0 = absent */
     char *err;
     size_t err_len;
     int failed;
@@ -98,14 +97,6 @@ static void fail(parse_state *s, int line, int key, const char *reason)
         gc_errf(s->err, s->err_len, "%s:%d: %s", s->path, line, reason);
 }
 
-static int section_index(const char *name)
-{
-    for (int i = 0; i < NSECTIONS; i++)
-        if (strcmp(SECTIONS[i], name) == 0)
-            return i;
-    return -1;
-}
-
 static int key_index(const char *section, const char *name)
 {
     for (int k = 0; k < NKEYS; k++)
@@ -114,36 +105,19 @@ static int key_index(const char *section, const char *name)
     return -1;
 }
 
-/* inih reader: counts lines, refuses lines longer than inih's buffer and indented content (which inih
- * would read as a continuation), and checks [section] headers here, since inih does not tell the
- * handler about a section without keys. */
-static char *read_line(char *str, int num, void *stream)
+/* The reader's report of a raw line (see gc_ini_read_line): no line may be indented, since inih would read
+ * it as a continuation. */
+static void on_line_problem(void *user, const gc_ini_lines *r, gc_ini_problem what, const char *detail)
 {
-    parse_state *s = stream;
-    if (!gc_ini_fgets(str, num, &s->in))
-        return NULL;
-    if (s->in.too_long) {
-        char msg[96];
-        snprintf(msg, sizeof msg, "line longer than %d characters", num - 2);
-        fail(s, s->in.line, -1, msg);
-    }
-    const char *p = str + strspn(str, " \t");
-    if (s->in.indented && *p != '\0' && *p != '\r' && *p != '\n' && *p != ';' && *p != '#') {
-        fail(s, s->in.line, -1, "lines must start in column 1 (inih reads an indented line as a continuation)");
-        return str;
-    }
-    char name[64];
-    if (gc_ini_header(str, name, sizeof name) <= 0)
-        return str;
-    const int i = section_index(name);
-    if (i < 0) {
-        char msg[160];
-        snprintf(msg, sizeof msg, "unknown section [%.63s] (known: " SECTION_LIST ")", name);
-        fail(s, s->in.line, -1, msg);
-    } else if (s->section_line[i] == 0) {
-        s->section_line[i] = s->in.line;
-    }
-    return str;
+    parse_state *s = user;
+    char msg[160];
+    if (what == GC_INI_TOO_LONG)
+        snprintf(msg, sizeof msg, "line longer than %s characters", detail);
+    else if (what == GC_INI_UNKNOWN_SECTION)
+        snprintf(msg, sizeof msg, "unknown section [%.63s] (known: " SECTION_LIST ")", detail);
+    else
+        snprintf(msg, sizeof msg, "lines must start in column 1 (inih reads an indented line as a continuation)");
+    fail(s, r->line, -1, msg);
 }
 
 /* A whole finite number and nothing else; returns 0 or -1. */
@@ -183,7 +157,7 @@ static int on_key(void *user, const char *section, const char *name, const char 
     if (s->failed)
         return 1; /* the first error is kept; inih's own count is not used */
     char msg[256];
-    if (section_index(section) < 0) {
+    if (gc_ini_section(&s->in, section) < 0) {
         snprintf(msg, sizeof msg, "[%.40s] %.40s: unknown section (known: " SECTION_LIST ")", section, name);
         fail(s, s->in.line, -1, msg);
         return 0;
@@ -210,14 +184,14 @@ static int on_key(void *user, const char *section, const char *name, const char 
 
 /* ---- checks after the whole file was read ---- */
 
-static int sec_of(int k) { return section_index(KEYS[k].section); }
+static int sec_of(const parse_state *s, int k) { return gc_ini_section(&s->in, KEYS[k].section); }
 
 static void check_present(parse_state *s)
 {
     for (int k = 0; k < NKEYS && !s->failed; k++) {
         if (s->key_line[k])
             continue;
-        const int line = s->section_line[sec_of(k)];
+        const int line = s->in.section_line[sec_of(s, k)];
         fail(s, line ? line : s->in.line, k, line ? "missing (every key is required)"
                                               : "missing, and so is its section (every key is required)");
     }
@@ -280,7 +254,12 @@ int gc_aircraft_load(gc_aircraft *a, const char *path, char *err, size_t err_len
     s.in.f = fopen(path, "r");
     if (!s.in.f)
         return gc_errf(err, err_len, "%s: %s", path, strerror(errno));
-    const int rc = ini_parse_stream(read_line, &s, on_key, &s);
+    s.in.sections = SECTIONS;
+    s.in.n_sections = NSECTIONS;
+    s.in.refuse_indented = 1;
+    s.in.report = on_line_problem;
+    s.in.user = &s;
+    const int rc = ini_parse_stream(gc_ini_read_line, &s.in, on_key, &s);
     const int read_error = ferror(s.in.f);
     fclose(s.in.f);
     if (read_error)

@@ -1,24 +1,19 @@
+/* gc_ini: the line reader of both INI loaders (see gc_ini.h). */
 #include "util/gc_ini.h"
 
 #include <string.h>
 
-char *gc_ini_fgets(char *str, int num, gc_ini_lines *r)
+int gc_ini_section(const gc_ini_lines *r, const char *name)
 {
-    if (!fgets(str, num, r->f))
-        return NULL;
-    r->line++;
-    r->indented = (str[0] == ' ' || str[0] == '\t');
-    const size_t len = strlen(str);
-    r->too_long = len == (size_t)num - 1 && str[len - 1] != '\n' && !feof(r->f);
-    if (r->too_long) {
-        int c;
-        while ((c = fgetc(r->f)) != EOF && c != '\n')
-            ;
-    }
-    return str;
+    for (int i = 0; i < r->n_sections; i++)
+        if (strcmp(r->sections[i], name) == 0)
+            return i;
+    return -1;
 }
 
-int gc_ini_header(const char *line, char *name, size_t name_len)
+/* A [section] header on a raw line: 1 with its name in name (name_len bytes), 0 when the line is no
+ * header (a malformed one is left to inih's syntax error), -1 when it is a header not in column 1. */
+static int header_of(const char *line, char *name, size_t name_len)
 {
     const char *p = line + strspn(line, " \t");
     if (*p != '[')
@@ -31,4 +26,48 @@ int gc_ini_header(const char *line, char *name, size_t name_len)
     memcpy(name, p + 1, len);
     name[len] = '\0';
     return 1;
+}
+
+/* The checks of one raw line, in the order they are reported. */
+static void check_line(gc_ini_lines *r, const char *str, int num)
+{
+    if (r->too_long) {
+        char d[32];
+        snprintf(d, sizeof d, "%d", num - 2);
+        r->report(r->user, r, GC_INI_TOO_LONG, d);
+    }
+    const char *p = str + strspn(str, " \t");
+    if (r->refuse_indented && r->indented && *p != '\0' && *p != '\r' && *p != '\n' && *p != ';' && *p != '#') {
+        r->report(r->user, r, GC_INI_INDENTED, "");
+        return;
+    }
+    char name[64];
+    const int header = header_of(str, name, sizeof name);
+    if (header < 0) {
+        r->report(r->user, r, GC_INI_HEADER_INDENTED, "");
+    } else if (header > 0) {
+        const int i = gc_ini_section(r, name);
+        if (i < 0)
+            r->report(r->user, r, GC_INI_UNKNOWN_SECTION, name);
+        else if (r->section_line[i] == 0)
+            r->section_line[i] = r->line;
+    }
+}
+
+char *gc_ini_read_line(char *str, int num, void *stream)
+{
+    gc_ini_lines *r = stream;
+    if (!fgets(str, num, r->f))
+        return NULL;
+    r->line++;
+    r->indented = (str[0] == ' ' || str[0] == '\t');
+    const size_t len = strlen(str);
+    r->too_long = len == (size_t)num - 1 && str[len - 1] != '\n' && !feof(r->f);
+    if (r->too_long) {
+        int c;
+        while ((c = fgetc(r->f)) != EOF && c != '\n')
+            ;
+    }
+    check_line(r, str, num);
+    return str;
 }

@@ -1,25 +1,45 @@
-/* gc_ini: what both INI loaders (gc_conf, gc_aircraft) need around libinih's ini_parse_stream: a
- * reader that counts lines and catches lines longer than inih's buffer, and the [section] header of a
- * raw line (inih does not tell its handler about a section without keys). */
+/* gc_ini: the line reader both INI loaders (gc_conf, gc_aircraft) give libinih's ini_parse_stream. It
+ * counts lines and checks what inih cannot report itself: a line longer than inih's buffer, indented
+ * content (inih reads it as a continuation), and [section] headers (inih does not tell its handler about
+ * a section without keys). A loader sets the known sections and a report callback, and passes
+ * gc_ini_read_line with its gc_ini_lines as the stream; the messages stay the loader's own. */
 #ifndef GC_INI_H
 #define GC_INI_H
 
 #include <stddef.h>
 #include <stdio.h>
 
+#define GC_INI_MAX_SECTIONS 16
+
+typedef enum gc_ini_problem {
+    GC_INI_TOO_LONG,        /* the line is longer than inih's buffer; detail: the longest allowed, characters */
+    GC_INI_INDENTED,        /* indented content, with refuse_indented set; detail: "" */
+    GC_INI_HEADER_INDENTED, /* a [section] header not in column 1; detail: "" */
+    GC_INI_UNKNOWN_SECTION  /* a [section] header of no known section; detail: its name */
+} gc_ini_problem;
+
 typedef struct gc_ini_lines {
+    /* set by the loader */
     FILE *f;
+    const char *const *sections; /* the known section names */
+    int n_sections;              /* at most GC_INI_MAX_SECTIONS */
+    int refuse_indented;         /* indented content is a problem (the file has no continuation lines) */
+    void (*report)(void *user, const struct gc_ini_lines *r, gc_ini_problem what, const char *detail);
+    void *user;
+    /* kept by gc_ini_read_line */
     int line;      /* number of the line read last, from 1 */
     int too_long;  /* that line was longer than inih's buffer (its rest was consumed) */
     int indented;  /* that line starts with white space (inih reads it as a continuation) */
+    int section_line[GC_INI_MAX_SECTIONS]; /* first header line of each known section, 0 = none yet */
 } gc_ini_lines;
 
-/* fgets for ini_parse_stream: reads the next line into str (num bytes), counts it, and when it is
- * longer than num - 2 characters consumes the rest of it and sets too_long. NULL at the end. */
-char *gc_ini_fgets(char *str, int num, gc_ini_lines *r);
+/* The reader for ini_parse_stream (stream: a gc_ini_lines): reads the next line into str (num bytes),
+ * counts it, consumes the rest of a line longer than num - 2 characters, and reports (through r->report)
+ * a line too long, then indented content or a header that is indented or names no known section.
+ * NULL at the end. */
+char *gc_ini_read_line(char *str, int num, void *stream);
 
-/* A [section] header on a raw line: 1 with its name in name (name_len bytes), 0 when the line is no
- * header (a malformed one is left to inih's syntax error), -1 when it is a header not in column 1. */
-int gc_ini_header(const char *line, char *name, size_t name_len);
+/* Index of name among r->sections, or -1. */
+int gc_ini_section(const gc_ini_lines *r, const char *name);
 
 #endif
