@@ -102,10 +102,10 @@ static const key_def KEYS[K_COUNT] = {
     [K_CAN_HBP] = {"can", "heartbeat_producer_ms", K_INT, 1, 1, 65535, 0, "ms", 0, {100}},
     [K_CAN_HBT] = {"can", "heartbeat_timeout_ms", K_INT, 1, 1, 65535, 0, "ms", 0, {250}},
     [K_CAN_SDOT] = {"can", "sdo_timeout_ms", K_INT, 1, 1, 10000, 0, "ms", 0, {100}},
-    [K_CAN_BOOTT] = {"can", "boot_timeout_ms", K_INT, 1, 1, 60000, 0, "ms", 0, {2000}},
+    [K_CAN_BOOTT] = {"can", "boot_timeout_ms", K_INT, 1, 1, 60000, 0, "ms", 0, {GC_CANBUS_BOOT_TIMEOUT_MS_DEFAULT}},
     [K_CAN_RETRIES] = {"can", "startup_retries", K_INT, 1, 0, 10, 0, "-", 0, {1}},
     [K_CAN_FOLLOW] = {"can", "following_error_max_m", K_NUM, 1, 0, 1, 1, "m", 0, {0.02}},
-    [K_CAN_TPDO_MISS] = {"can", "tpdo_miss_max", K_INT, 1, 1, 1000, 0, "cycles", 0, {10}},
+    [K_CAN_TPDO_MISS] = {"can", "tpdo_miss_max", K_INT, 1, 1, 1000, 0, "cycles", 0, {GC_CANBUS_TPDO_MISS_MAX_DEFAULT}},
     [K_CAN_PARK] = {"can", "park_leg_m", K_NUM, 1, 0, 50, 1, "m", 0, {0}},
     [K_CAN_RAMP] = {"can", "ramp_speed_mps", K_NUM, 1, 0, 10, 1, "m/s", 0, {0.1}},
     [K_CAN_WD] = {"can", "watchdog_ms", K_INT, 1, 1, 10000, 0, "ms", 0, {250}},
@@ -476,60 +476,51 @@ static int can_line(const parse_state *s, int k)
     return s->key_line[k] ? s->key_line[k] : s->key_line[K_CAN_EN];
 }
 
-/* [can] cross-checks (only with enabled = true). The bus load is computed into c. */
-static int check_can(parse_state *s, gc_conf *c, const gc_hexapod *h)
+/* The [can] key of each field gc_canbus_check can find at fault. */
+static const int CANBUS_FIELD_KEY[GC_CANBUS_F_COUNT] = {
+    [GC_CANBUS_F_NODE_IDS] = K_CAN_NODES,          [GC_CANBUS_F_COUNTS_PER_M] = K_CAN_CPM,
+    [GC_CANBUS_F_SYNC_PERIOD] = K_CAN_SYNC,        [GC_CANBUS_F_HEARTBEAT_PRODUCER] = K_CAN_HBP,
+    [GC_CANBUS_F_HEARTBEAT_TIMEOUT] = K_CAN_HBT,   [GC_CANBUS_F_SDO_TIMEOUT] = K_CAN_SDOT,
+    [GC_CANBUS_F_FOLLOWING_ERROR] = K_CAN_FOLLOW,  [GC_CANBUS_F_STROKE] = K_LMAX,
+};
+
+/* The interface name, then the bus block's own rules (gc_canbus_check), blamed on their keys. */
+static int check_can_bus(parse_state *s, const gc_can_conf *cc)
 {
-    gc_can_conf *cc = &c->can;
-    const gc_canbus_params *b = &cc->bus;
-    char d[320];
     const char *ifn = s->key_line[K_CAN_IF] ? s->str[K_CAN_IF] : "can0";
     if (strlen(ifn) == 0 || strlen(ifn) > 15 || strpbrk(ifn, "/ \t")) {
         fail(s, can_line(s, K_CAN_IF), K_CAN_IF, "'%s' is not an interface name (1..15 characters, no '/' or blank)", ifn);
         return -1;
     }
-    for (int i = 0; i < GC_CANBUS_NODES; i++)
-        for (int j = 0; j < i; j++)
-            if (b->node_ids[i] == b->node_ids[j]) {
-                snprintf(d, sizeof d, "node %u is given twice (legs %d and %d)", (unsigned)b->node_ids[i], j + 1, i + 1);
-                fail(s, can_line(s, K_CAN_NODES), K_CAN_NODES, "%s", d);
-                return -1;
-            }
-    if (!(fabs(b->counts_per_m) >= 1000.0)) {
-        snprintf(d, sizeof d, "%g counts/m: at least 1000 in magnitude (1 mm resolution); negative reverses", b->counts_per_m);
-        fail(s, can_line(s, K_CAN_CPM), K_CAN_CPM, "%s", d);
-        return -1;
-    }
-    const double ends_m[2] = {c->legs.leg_min_m, c->legs.leg_max_m};
-    for (int i = 0; i < 2; i++) {
-        const double counts = (ends_m[i] - b->position_offset_m) * b->counts_per_m;
-        if (fabs(counts) > 2147483647.0) {
-            snprintf(d, sizeof d, "leg %g m is %.0f counts with position_offset_m = %g m: outside int32", ends_m[i], counts,
-                     b->position_offset_m);
-            fail(s, can_line(s, K_CAN_CPM), K_CAN_CPM, "%s", d);
-            return -1;
-        }
-    }
+    char d[320];
+    const gc_canbus_field f = gc_canbus_check(&cc->bus, d, sizeof d);
+    if (f == GC_CANBUS_F_OK)
+        return 0;
+    const int k = CANBUS_FIELD_KEY[f];
+    fail(s, k == K_LMAX ? s->key_line[K_LMAX] : can_line(s, k), k, "%s", d);
+    return -1;
+}
+
+/* The SYNC period against the motion step. */
+static int check_can_sync(parse_state *s, const gc_conf *c)
+{
+    const gc_can_conf *cc = &c->can;
+    char d[320];
     const double step_us = 1e6 / c->rate_hz;
-    if (fabs(b->sync_period_us - step_us) > 1e-6 * step_us) {
+    if (fabs(cc->bus.sync_period_us - step_us) > 1e-6 * step_us) {
         snprintf(d, sizeof d, "%u us must equal the motion step 1e6 / [motion] rate_hz = %.6g us (one SYNC a step)",
-                 (unsigned)b->sync_period_us, step_us);
+                 (unsigned)cc->bus.sync_period_us, step_us);
         fail(s, can_line(s, K_CAN_SYNC), K_CAN_SYNC, "%s", d);
         return -1;
     }
-    uint8_t mant;
-    int8_t expo;
-    if (gc_co_interp_period(b->sync_period_us, &mant, &expo) != 0) {
-        snprintf(d, sizeof d, "%u us has no exact CiA 402 interpolation period (0x60C2: mantissa 1..255 x 10^-3..-6 s)",
-                 (unsigned)b->sync_period_us);
-        fail(s, can_line(s, K_CAN_SYNC), K_CAN_SYNC, "%s", d);
-        return -1;
-    }
-    if (b->heartbeat_timeout_ms < 1.5 * b->heartbeat_producer_ms) {
-        snprintf(d, sizeof d, "%u ms must be at least 1.5 x heartbeat_producer_ms = %u ms (one lost heartbeat is no fault)",
-                 (unsigned)b->heartbeat_timeout_ms, (unsigned)b->heartbeat_producer_ms);
-        fail(s, can_line(s, K_CAN_HBT), K_CAN_HBT, "%s", d);
-        return -1;
-    }
+    return 0;
+}
+
+/* The park pose: inside the stroke, reachable by the platform h, at a ramp speed the legs can do. */
+static int check_can_park(parse_state *s, const gc_conf *c, const gc_hexapod *h)
+{
+    const gc_can_conf *cc = &c->can;
+    char d[320];
     const double lo_m = c->legs.leg_min_m + 1e-3, hi_m = c->legs.leg_max_m - 1e-3;
     if (!(cc->park_leg_m >= lo_m && cc->park_leg_m <= hi_m)) {
         snprintf(d, sizeof d, "%g m must be within 1 mm of the stroke [leg_min_m, leg_max_m] = [%g, %g] m, inside it",
@@ -552,6 +543,14 @@ static int check_can(parse_state *s, gc_conf *c, const gc_hexapod *h)
         fail(s, can_line(s, K_CAN_RAMP), K_CAN_RAMP, "%s", d);
         return -1;
     }
+    return 0;
+}
+
+/* What stops the platform: the host watchdog (two motion steps at least) and destroy()'s park timeout. */
+static int check_can_stop(parse_state *s, const gc_conf *c)
+{
+    const gc_can_conf *cc = &c->can;
+    char d[320];
     if (cc->watchdog_s < 2.0 / c->rate_hz) {
         snprintf(d, sizeof d, "%g ms is shorter than two motion steps (%g ms)", cc->watchdog_s * 1e3, 2e3 / c->rate_hz);
         fail(s, can_line(s, K_CAN_WD), K_CAN_WD, "%s", d);
@@ -566,6 +565,13 @@ static int check_can(parse_state *s, gc_conf *c, const gc_hexapod *h)
         fail(s, can_line(s, K_CAN_PARKT), K_CAN_PARKT, "%s", d);
         return -1;
     }
+    return 0;
+}
+
+/* The bus load of the configured traffic, computed into cc: at most 80 % worst case. */
+static int check_can_busload(parse_state *s, gc_can_conf *cc)
+{
+    const gc_canbus_params *b = &cc->bus;
     const gc_co_busload_cfg lc = {cc->bitrate_bps, 1e6 / b->sync_period_us, GC_CANBUS_NODES, 1, 6, 6,
                                   (double)b->heartbeat_producer_ms};
     gc_co_busload load;
@@ -576,16 +582,26 @@ static int check_can(parse_state *s, gc_conf *c, const gc_hexapod *h)
     }
     cc->busload_worst_pct = load.worst_pct;
     cc->busload_nominal_pct = load.nominal_pct;
-    if (load.worst_pct > 80.0) {
-        snprintf(d, sizeof d,
-                 "the traffic (SYNC + 6 RPDO1 + 6 TPDO1 every %u us, 6 heartbeats every %u ms) loads the bus to %.1f %% "
-                 "worst case (%.1f %% nominal) at %.0f bit/s; at most 80 %%: raise bitrate or sync_period_us",
-                 (unsigned)b->sync_period_us, (unsigned)b->heartbeat_producer_ms, load.worst_pct, load.nominal_pct,
-                 cc->bitrate_bps);
-        fail(s, can_line(s, K_CAN_BITRATE), K_CAN_BITRATE, "%s", d);
+    if (load.worst_pct <= 80.0)
+        return 0;
+    char d[320];
+    snprintf(d, sizeof d,
+             "the traffic (SYNC + 6 RPDO1 + 6 TPDO1 every %u us, 6 heartbeats every %u ms) loads the bus to %.1f %% "
+             "worst case (%.1f %% nominal) at %.0f bit/s; at most 80 %%: raise bitrate or sync_period_us",
+             (unsigned)b->sync_period_us, (unsigned)b->heartbeat_producer_ms, load.worst_pct, load.nominal_pct,
+             cc->bitrate_bps);
+    fail(s, can_line(s, K_CAN_BITRATE), K_CAN_BITRATE, "%s", d);
+    return -1;
+}
+
+/* [can] checks (only with enabled = true): the bus block's own, then those between [can] and the other
+ * sections. The bus load is computed into c. */
+static int check_can(parse_state *s, gc_conf *c, const gc_hexapod *h)
+{
+    if (check_can_bus(s, &c->can) != 0 || check_can_sync(s, c) != 0 || check_can_park(s, c, h) != 0 ||
+        check_can_stop(s, c) != 0)
         return -1;
-    }
-    return 0;
+    return check_can_busload(s, &c->can);
 }
 
 /* Cross-checks between keys. */

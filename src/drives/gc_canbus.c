@@ -36,6 +36,87 @@ static void nodes_reset(gc_canbus *bus)
     bus->engaged = 0;
 }
 
+const char *gc_canbus_field_name(gc_canbus_field f)
+{
+    static const char *const NAMES[GC_CANBUS_F_COUNT] = {
+        [GC_CANBUS_F_OK] = "", [GC_CANBUS_F_NODE_IDS] = "node_ids", [GC_CANBUS_F_COUNTS_PER_M] = "counts_per_m",
+        [GC_CANBUS_F_SYNC_PERIOD] = "sync_period_us", [GC_CANBUS_F_HEARTBEAT_PRODUCER] = "heartbeat_producer_ms",
+        [GC_CANBUS_F_HEARTBEAT_TIMEOUT] = "heartbeat_timeout_ms", [GC_CANBUS_F_SDO_TIMEOUT] = "sdo_timeout_ms",
+        [GC_CANBUS_F_FOLLOWING_ERROR] = "following_error_max_m", [GC_CANBUS_F_STROKE] = "leg_min_m/leg_max_m"};
+    return (unsigned)f < GC_CANBUS_F_COUNT ? NAMES[f] : "?";
+}
+
+static gc_canbus_field check_nodes(const gc_canbus_params *p, char *err, size_t err_len)
+{
+    for (int i = 0; i < GC_CANBUS_NODES; i++) {
+        if (p->node_ids[i] < 1 || p->node_ids[i] > 127)
+            return gc_errf(err, err_len, "node %u of leg %d is not 1..127", (unsigned)p->node_ids[i], i + 1),
+                   GC_CANBUS_F_NODE_IDS;
+        for (int j = 0; j < i; j++)
+            if (p->node_ids[j] == p->node_ids[i])
+                return gc_errf(err, err_len, "node %u is given twice (legs %d and %d)", (unsigned)p->node_ids[i],
+                               j + 1, i + 1),
+                       GC_CANBUS_F_NODE_IDS;
+    }
+    return GC_CANBUS_F_OK;
+}
+
+/* The position scale: 1 mm resolution at least, and the stroke's ends in int32 counts. */
+static gc_canbus_field check_scale(const gc_canbus_params *p, char *err, size_t err_len)
+{
+    if (!(fabs(p->counts_per_m) >= 1000.0) || !isfinite(p->counts_per_m))
+        return gc_errf(err, err_len, "%g counts/m: at least 1000 in magnitude (1 mm resolution); negative reverses",
+                       p->counts_per_m),
+               GC_CANBUS_F_COUNTS_PER_M;
+    const double ends_m[2] = {p->leg_min_m, p->leg_max_m};
+    for (int i = 0; i < 2; i++) {
+        const double counts = (ends_m[i] - p->position_offset_m) * p->counts_per_m;
+        if (!(fabs(counts) <= 2147483647.0))
+            return gc_errf(err, err_len, "leg %g m is %.0f counts with position_offset_m = %g m: outside int32",
+                           ends_m[i], counts, p->position_offset_m),
+                   GC_CANBUS_F_COUNTS_PER_M;
+    }
+    return GC_CANBUS_F_OK;
+}
+
+gc_canbus_field gc_canbus_check(const gc_canbus_params *p, char *err, size_t err_len)
+{
+    gc_canbus_field f = check_nodes(p, err, err_len);
+    if (f == GC_CANBUS_F_OK)
+        f = check_scale(p, err, err_len);
+    if (f != GC_CANBUS_F_OK)
+        return f;
+    uint8_t mant;
+    int8_t expo;
+    if (gc_co_interp_period(p->sync_period_us, &mant, &expo) != 0)
+        return gc_errf(err, err_len,
+                       "%u us has no exact CiA 402 interpolation period (0x60C2: mantissa 1..255 x 10^-3..-6 s)",
+                       (unsigned)p->sync_period_us),
+               GC_CANBUS_F_SYNC_PERIOD;
+    if (p->heartbeat_producer_ms == 0)
+        return gc_errf(err, err_len, "must be > 0"), GC_CANBUS_F_HEARTBEAT_PRODUCER;
+    if (p->heartbeat_timeout_ms < GC_CANBUS_HEARTBEAT_FACTOR * p->heartbeat_producer_ms)
+        return gc_errf(err, err_len,
+                       "%u ms must be at least 1.5 x heartbeat_producer_ms = %u ms (one lost heartbeat is no fault)",
+                       (unsigned)p->heartbeat_timeout_ms, (unsigned)p->heartbeat_producer_ms),
+               GC_CANBUS_F_HEARTBEAT_TIMEOUT;
+    if (p->sdo_timeout_ms == 0)
+        return gc_errf(err, err_len, "must be > 0"), GC_CANBUS_F_SDO_TIMEOUT;
+    const double window = fabs(p->following_error_max_m * p->counts_per_m); /* counts */
+    if (!(p->following_error_max_m > 0.0) || !isfinite(window))
+        return gc_errf(err, err_len, "%g m must be finite and > 0", p->following_error_max_m),
+               GC_CANBUS_F_FOLLOWING_ERROR;
+    if (p->write_limits && !(p->leg_max_m > p->leg_min_m))
+        return gc_errf(err, err_len, "the stroke [%g, %g] m is empty: no 0x607D for the drives", p->leg_min_m,
+                       p->leg_max_m),
+               GC_CANBUS_F_STROKE;
+    if (p->write_limits && !(window >= 1.0 && window < 4294967295.0))
+        return gc_errf(err, err_len, "%g m is %g counts: the drives' 0x6065 takes 1 to 2^32 - 1",
+                       p->following_error_max_m, window),
+               GC_CANBUS_F_FOLLOWING_ERROR;
+    return GC_CANBUS_F_OK;
+}
+
 int gc_canbus_init(gc_canbus *bus, gc_can_transport *t, const gc_canbus_params *params, char *err,
                    size_t err_len)
 {
@@ -43,54 +124,26 @@ int gc_canbus_init(gc_canbus *bus, gc_can_transport *t, const gc_canbus_params *
         return gc_errf(err, err_len, "canbus: NULL argument"), -EINVAL;
     memset(bus, 0, sizeof *bus);
     const gc_canbus_params *p = params;
-    for (int i = 0; i < GC_CANBUS_NODES; i++) {
-        if (p->node_ids[i] < 1 || p->node_ids[i] > 127)
-            return gc_errf(err, err_len, "canbus: node_ids[%d] = %u is not 1..127", i, (unsigned)p->node_ids[i]),
-                   -EINVAL;
-        for (int j = 0; j < i; j++)
-            if (p->node_ids[j] == p->node_ids[i])
-                return gc_errf(err, err_len, "canbus: node id %u appears twice", (unsigned)p->node_ids[i]),
-                       -EINVAL;
-    }
-    uint8_t mant;
-    int8_t expo;
-    if (gc_co_interp_period(p->sync_period_us, &mant, &expo) != 0)
-        return gc_errf(err, err_len, "canbus: sync_period_us = %u has no exact interpolation period",
-                       (unsigned)p->sync_period_us),
-               -EINVAL;
-    if (p->heartbeat_producer_ms == 0 || p->heartbeat_timeout_ms <= p->heartbeat_producer_ms)
-        return gc_errf(err, err_len,
-                       "canbus: heartbeat_producer_ms = %u must be > 0 and below heartbeat_timeout_ms = %u",
-                       (unsigned)p->heartbeat_producer_ms, (unsigned)p->heartbeat_timeout_ms),
-               -EINVAL;
-    if (p->sdo_timeout_ms == 0)
-        return gc_errf(err, err_len, "canbus: sdo_timeout_ms must be > 0"), -EINVAL;
-    if (!(p->following_error_max_m > 0.0) || !isfinite(p->following_error_max_m) ||
-        !isfinite(p->following_error_max_m * p->counts_per_m))
-        return gc_errf(err, err_len, "canbus: following_error_max_m must be finite and > 0"), -EINVAL;
+    char why[200];
+    const gc_canbus_field f = gc_canbus_check(p, why, sizeof why);
+    if (f != GC_CANBUS_F_OK)
+        return gc_errf(err, err_len, "canbus: %s: %s", gc_canbus_field_name(f), why), -EINVAL;
     int rc = gc_cia402_scale_init(&bus->scale, p->position_offset_m, p->counts_per_m, err, err_len);
     if (rc)
         return rc;
     bus->p = *p;
     if (p->write_limits) {
         int32_t a, b;
-        const double window = fabs(p->following_error_max_m * p->counts_per_m);
-        if (gc_cia402_leg_to_counts(&bus->scale, p->leg_min_m, &a) != 0 ||
-            gc_cia402_leg_to_counts(&bus->scale, p->leg_max_m, &b) != 0 || !(p->leg_max_m > p->leg_min_m) ||
-            !(window >= 1.0 && window < 4294967295.0))
-            return gc_errf(err, err_len,
-                           "canbus: the stroke [%g, %g] m or the following window %g counts does not fit the drives' "
-                           "0x607D / 0x6065",
-                           p->leg_min_m, p->leg_max_m, window),
-                   -EINVAL;
+        (void)gc_cia402_leg_to_counts(&bus->scale, p->leg_min_m, &a); /* within int32: checked */
+        (void)gc_cia402_leg_to_counts(&bus->scale, p->leg_max_m, &b);
         bus->limit_min = a < b ? a : b; /* counts_per_m may be negative */
         bus->limit_max = a < b ? b : a;
-        bus->window = (uint32_t)lround(window);
+        bus->window = (uint32_t)lround(fabs(p->following_error_max_m * p->counts_per_m));
     }
     if (bus->p.boot_timeout_ms == 0)
-        bus->p.boot_timeout_ms = 1000;
+        bus->p.boot_timeout_ms = GC_CANBUS_BOOT_TIMEOUT_MS_DEFAULT;
     if (bus->p.tpdo_miss_max == 0)
-        bus->p.tpdo_miss_max = 10;
+        bus->p.tpdo_miss_max = GC_CANBUS_TPDO_MISS_MAX_DEFAULT;
     bus->tp = t;
     rc = gc_sdo_init(&bus->sdo, t, p->node_ids, GC_CANBUS_NODES, p->sdo_timeout_ms, err, err_len);
     if (rc)

@@ -52,10 +52,10 @@
 #include <stdint.h>
 
 #include "drives/gc_can.h"
+#include "drives/gc_canbus_params.h"
 #include "drives/gc_canopen.h"
 #include "drives/gc_cia402.h"
 
-#define GC_CANBUS_NODES 6
 #define GC_CANBUS_RX_PER_CYCLE 32     /* frames drained per cycle: 6 TPDO1 + heartbeats, EMCY, SDO, slack */
 #define GC_CANBUS_MAX_TX_PER_CYCLE 12 /* CONFIG: 6 SDO requests + 6 timeout aborts; RUNNING: 7; NMT: 1 */
 
@@ -67,25 +67,6 @@ typedef enum gc_canbus_phase {
     GC_CANBUS_RUNNING,
     GC_CANBUS_ERROR
 } gc_canbus_phase;
-
-typedef struct gc_canbus_params {
-    uint8_t node_ids[GC_CANBUS_NODES]; /* 1..127, distinct; node_ids[i] drives leg i */
-    uint32_t sync_period_us;           /* 2000 at 500 Hz (an exact 0x60C2 interpolation period) */
-    uint32_t heartbeat_timeout_ms;     /* consumer timeout (1.5..2.5 x the producer time), > 0 */
-    uint16_t heartbeat_producer_ms;    /* written to 0x1017 of every drive (100), > 0 */
-    uint32_t sdo_timeout_ms;           /* per SDO request, > 0 */
-    uint32_t boot_timeout_ms;          /* wait for boot-up after NMT reset communication (0 = 1000) */
-    uint32_t sdo_poll_interval_us;     /* at most one SDO poll per this interval (0 = every cycle) */
-    int write_sync_period;             /* also write 0x1006 = sync_period_us */
-    int write_limits;                  /* also write 0x607D (the stroke below, in counts) and 0x6065
-                                        * (following_error_max_m in counts): the drives' own protections */
-    double leg_min_m, leg_max_m;       /* the stroke for 0x607D, m (write_limits) */
-    double counts_per_m;               /* position counts per metre of leg (non-zero, may be negative) */
-    double position_offset_m;          /* leg length at 0 counts, m */
-    double following_error_max_m;      /* > 0 */
-    unsigned startup_retries;          /* extra start-up attempts after a failure (0 = none) */
-    unsigned tpdo_miss_max;            /* cycles without TPDO1 before a fault (0 = 10) */
-} gc_canbus_params;
 
 typedef struct gc_canbus_status {
     gc_canbus_phase phase;
@@ -146,7 +127,7 @@ typedef struct gc_canbus {
     uint32_t window;          /* 0x6065, counts (write_limits) */
 } gc_canbus;
 
-/* Checks params and sets up the bus (phase RESET; the first cycle sends NMT reset communication). t
+/* Checks params (gc_canbus_check) and sets up the bus (phase RESET; the first cycle sends NMT reset communication). t
  * must outlive the bus. Returns 0 or -EINVAL with a message. */
 int gc_canbus_init(gc_canbus *bus, gc_can_transport *t, const gc_canbus_params *params, char *err,
                    size_t err_len);
