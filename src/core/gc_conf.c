@@ -633,15 +633,15 @@ static int check_conf(parse_state *s, gc_conf *c)
     if (s->failed)
         return -1;
 
-    gc_hexapod h;
+    gc_hexapod *h = &c->platform;
     char sub[200];
-    if (gc_hexapod_init(&h, c->base_joints_m, c->top_joints_m, c->neutral_height_m, sub, sizeof sub) != 0) {
+    if (gc_hexapod_init(h, c->base_joints_m, c->top_joints_m, c->neutral_height_m, sub, sizeof sub) != 0) {
         fail(s, s->key_line[K_TOP], K_TOP, "%s", sub);
         return -1;
     }
     const gc_pose neutral = {{0, 0, 0}, {0, 0, 0}};
     double leg_m[GC_LEGS];
-    gc_hexapod_ik(&h, &neutral, leg_m);
+    gc_hexapod_ik(h, &neutral, leg_m);
     for (int i = 0; i < GC_LEGS; i++) {
         if (leg_m[i] > c->legs.leg_min_m && leg_m[i] < c->legs.leg_max_m)
             continue;
@@ -650,7 +650,7 @@ static int check_conf(parse_state *s, gc_conf *c)
         fail(s, s->key_line[K_NEUTRAL], K_NEUTRAL, "%s", sub);
         return -1;
     }
-    return c->can_enabled ? check_can(s, c, &h) : 0;
+    return c->can_enabled ? check_can(s, c, h) : 0;
 }
 
 int gc_conf_load(gc_conf *c, const char *path, char *err, size_t err_len)

@@ -41,6 +41,7 @@ typedef struct gc_conf {
     gc_washout_params washout;     /* [washout] (tilt rate in rad/s here, deg/s in the file) */
     double base_joints_m[GC_LEGS][3], top_joints_m[GC_LEGS][3]; /* [platform] */
     double neutral_height_m;
+    gc_hexapod platform;           /* [platform] the geometry above, built and checked: the plugin's hexapod */
     gc_limiter_params legs;        /* [platform] leg_min_m leg_max_m leg_speed_max_mps leg_accel_max_mps2 */
     double pilot_offset_m[3];      /* [platform] pilot reference point in F_S, m */
     bool can_enabled;              /* [can] enabled */
@@ -48,7 +49,8 @@ typedef struct gc_conf {
 } gc_conf;
 
 /* Reads and checks path (every value range, the cross-checks between keys, the platform geometry and
- * the neutral pose within the leg range). Returns 0, or -1 with a one-line message in err. */
+ * the neutral pose within the leg range, with the hexapod built into c->platform). Returns 0, or -1 with
+ * a one-line message in err. */
 int gc_conf_load(gc_conf *c, const char *path, char *err, size_t err_len);
 
 #endif

@@ -417,9 +417,9 @@ gustcue_plugin *gc_plugin_create_hooked(const char *conf_path, const gc_plugin_h
     p->step_s = 1.0 / c->rate_hz;
     p->max_steps = (int)ceil(GUSTCUE_MAX_CATCHUP_S * c->rate_hz);
     p->last_dt_s = p->step_s;
+    p->hexapod = c->platform; /* the one gc_conf_load built and checked the neutral pose with */
     if (gc_washout_init(&p->washout, &c->washout, p->step_s, sub, sizeof sub) != 0 ||
-        gc_augment_init(&p->augment, &c->augment, p->step_s, sub, sizeof sub) != 0 ||
-        gc_hexapod_init(&p->hexapod, c->base_joints_m, c->top_joints_m, c->neutral_height_m, sub, sizeof sub) != 0)
+        gc_augment_init(&p->augment, &c->augment, p->step_s, sub, sizeof sub) != 0)
         goto fail_sub;
     double neutral_m[GC_LEGS];
     gc_hexapod_ik(&p->hexapod, &p->commanded, neutral_m);
