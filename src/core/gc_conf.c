@@ -8,6 +8,7 @@
 #include <string.h>
 #include <strings.h>
 
+#include "drives/gc_canopen.h"
 #include "util/gc_err.h"
 #include "util/gc_ini.h"
 

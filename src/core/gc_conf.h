@@ -8,12 +8,14 @@
 #include <stdbool.h>
 #include <stddef.h>
 
-#include "motion/gc_augment.h"
-#include "drives/gc_canbus.h"
+/* Only each block's parameters (its small *_params.h, or the plain geometry of gc_hexapod.h), not its
+ * state or code: gc_conf holds and checks what the blocks take, the plugin includes the blocks. */
+#include "drives/gc_canbus_params.h"
+#include "motion/gc_augment_params.h"
 #include "motion/gc_hexapod.h"
-#include "motion/gc_limiter.h"
-#include "turb/gc_turb.h"
-#include "motion/gc_washout.h"
+#include "motion/gc_limiter_params.h"
+#include "motion/gc_washout_params.h"
+#include "turb/gc_turb_params.h"
 
 typedef enum gc_turb_source { GC_TURB_OFF = 0, GC_TURB_HOST = 1, GC_TURB_PLUGIN = 2 } gc_turb_source;
 

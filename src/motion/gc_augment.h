@@ -13,15 +13,8 @@
 #include <stddef.h>
 
 #include "motion/gc_lti.h"
+#include "motion/gc_augment_params.h"
 #include "motion/gc_washout.h"
-
-typedef struct gc_augment_params {
-    bool enabled;
-    double tf_gain;       /* K of K/(s+a)^2, 1/s^3 (DC gain K/a^2 in (m/s^2)/(m/s)) */
-    double tf_pole_radps; /* a, rad/s (double pole) */
-    double scale;         /* SCALE 2, - */
-    gc_hp_params hp_z;    /* HP FILT 2, heave */
-} gc_augment_params;
 
 typedef struct gc_augment {
     gc_augment_params p;

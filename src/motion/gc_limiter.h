@@ -19,12 +19,7 @@
 #include <stddef.h>
 
 #include "motion/gc_hexapod.h"
-
-typedef struct gc_limiter_params {
-    double leg_min_m, leg_max_m;  /* stroke, m */
-    double speed_max_mps;         /* |leg speed|, m/s */
-    double accel_max_mps2;        /* |leg acceleration|, m/s^2 */
-} gc_limiter_params;
+#include "motion/gc_limiter_params.h"
 
 typedef struct gc_limiter {
     double lo_m, hi_m, v_max_mps, a_max_mps2, dt_s; /* tightened limits */

@@ -20,20 +20,7 @@
 #include <stddef.h>
 
 #include "motion/gc_lti.h"
-
-typedef struct gc_hp_params {
-    double wn_radps; /* natural frequency, rad/s */
-    double zeta;     /* damping ratio, - */
-    double wb_radps; /* first-order break, rad/s; 0 = pure second order (translational only) */
-} gc_hp_params;
-
-typedef struct gc_washout_params {
-    double scale[6];              /* SCALE 1 for f_x, f_y, f_z, p, q, r, - */
-    gc_hp_params hp_trans[3];     /* HP FILT 1 for x, y, z */
-    gc_hp_params hp_rot[3];       /* rotational high-pass for roll, pitch, yaw (wb unused) */
-    gc_hp_params tilt_lp;         /* tilt-coordination low-pass (wb unused) */
-    double tilt_rate_limit_radps; /* largest tilt-coordination rate, rad/s */
-} gc_washout_params;
+#include "motion/gc_washout_params.h"
 
 typedef struct gc_washout {
     gc_washout_params p;
