@@ -626,16 +626,18 @@ static int check_conf(parse_state *s, gc_conf *c)
     else if (c->augment_full && !c->block2_aircraft[0])
         fail(s, s->key_line[K_AUG_MODEL], K_AUG_MODEL,
              "full needs [augmentation] aircraft = the block-2 aircraft data file%s", "");
-    else if (!(c->legs.leg_max_m > c->legs.leg_min_m)) {
-        char d[96];
-        snprintf(d, sizeof d, "%g m must be above leg_min_m = %g m", c->legs.leg_max_m, c->legs.leg_min_m);
-        fail(s, s->key_line[K_LMAX], K_LMAX, "%s", d);
-    }
     if (s->failed)
         return -1;
+    char sub[200];
+    static const int LIMITER_FIELD_KEY[] = {[GC_LIMITER_F_LEG_MIN] = K_LMIN, [GC_LIMITER_F_LEG_MAX] = K_LMAX,
+                                            [GC_LIMITER_F_SPEED] = K_LSPEED, [GC_LIMITER_F_ACCEL] = K_LACC};
+    const gc_limiter_field lf = gc_limiter_check(&c->legs, sub, sizeof sub);
+    if (lf != GC_LIMITER_F_OK) {
+        fail(s, s->key_line[LIMITER_FIELD_KEY[lf]], LIMITER_FIELD_KEY[lf], "%s", sub);
+        return -1;
+    }
 
     gc_hexapod *h = &c->platform;
-    char sub[200];
     if (gc_hexapod_init(h, c->base_joints_m, c->top_joints_m, c->neutral_height_m, sub, sizeof sub) != 0) {
         fail(s, s->key_line[K_TOP], K_TOP, "%s", sub);
         return -1;

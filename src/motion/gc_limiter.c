@@ -9,18 +9,30 @@
 #define LIM_MARGIN_M 1e-6   /* length margin inside the configured stroke, m */
 #define LIM_MARGIN_REL 1e-6 /* relative margin on speed and acceleration, - */
 
+gc_limiter_field gc_limiter_check(const gc_limiter_params *p, char *err, size_t err_len)
+{
+    if (!(p->leg_min_m > 0.0) || !isfinite(p->leg_min_m))
+        return gc_errf(err, err_len, "%g m must be positive", p->leg_min_m), GC_LIMITER_F_LEG_MIN;
+    if (!(p->leg_max_m - p->leg_min_m > 4.0 * LIM_MARGIN_M) || !isfinite(p->leg_max_m))
+        return gc_errf(err, err_len, "%g m must be above leg_min_m = %g m (by more than the limiter's %g um margins)",
+                       p->leg_max_m, p->leg_min_m, 4.0 * LIM_MARGIN_M * 1e6),
+               GC_LIMITER_F_LEG_MAX;
+    if (!(p->speed_max_mps > 0.0) || !isfinite(p->speed_max_mps))
+        return gc_errf(err, err_len, "%g m/s must be positive", p->speed_max_mps), GC_LIMITER_F_SPEED;
+    if (!(p->accel_max_mps2 > 0.0) || !isfinite(p->accel_max_mps2))
+        return gc_errf(err, err_len, "%g m/s^2 must be positive", p->accel_max_mps2), GC_LIMITER_F_ACCEL;
+    return GC_LIMITER_F_OK;
+}
+
 int gc_limiter_init(gc_limiter *l, const gc_limiter_params *p, double dt_s, const double L0_m[GC_LEGS],
                     char *err, size_t err_len)
 {
+    static const char *const FIELD[] = {"", "leg_min_m", "leg_max_m", "speed_max_mps", "accel_max_mps2"};
     memset(l, 0, sizeof *l);
-    if (!isfinite(p->leg_min_m) || !isfinite(p->leg_max_m) || !(p->leg_min_m > 0.0) ||
-        !(p->leg_max_m - p->leg_min_m > 4.0 * LIM_MARGIN_M))
-        return gc_errf(err, err_len, "leg range [%g, %g] m must be positive and non-empty", p->leg_min_m,
-                       p->leg_max_m);
-    if (!(p->speed_max_mps > 0.0) || !isfinite(p->speed_max_mps))
-        return gc_errf(err, err_len, "leg speed limit %g m/s must be positive", p->speed_max_mps);
-    if (!(p->accel_max_mps2 > 0.0) || !isfinite(p->accel_max_mps2))
-        return gc_errf(err, err_len, "leg acceleration limit %g m/s^2 must be positive", p->accel_max_mps2);
+    char why[160];
+    const gc_limiter_field f = gc_limiter_check(p, why, sizeof why);
+    if (f != GC_LIMITER_F_OK)
+        return gc_errf(err, err_len, "limiter %s: %s", FIELD[f], why);
     if (!(dt_s > 0.0))
         return gc_errf(err, err_len, "limiter step %g s must be positive", dt_s);
     l->lo_m = p->leg_min_m + LIM_MARGIN_M;
