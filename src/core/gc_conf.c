@@ -17,7 +17,8 @@
 typedef enum { K_NUM, K_INT, K_BOOL, K_ENUM, K_STR } key_kind; /* K_INT: numbers that must be whole */
 
 /* One key of plugin.conf. Numbers: exactly `count` of them, each in [lo, hi] (lo excluded when
- * lo_open). HP keys (what != NULL and count 2 or 3 "wn zeta [wb]") get their own check. */
+ * lo_open), unless by_block: then the block's check holds the range (it depends on [motion] rate_hz:
+ * the filters "wn zeta [wb]" and the augmentation pole), and conf reports it on this key. */
 typedef struct key_def {
     const char *section, *name;
     key_kind kind;
@@ -27,6 +28,7 @@ typedef struct key_def {
     const char *what;     /* what the numbers are, for messages; or the enum choices "a|b|c" */
     int required;
     double def[6];        /* default for keys with count <= 6 that are not required */
+    int by_block;         /* the range is the block's check (gc_washout_check, gc_augment_check) */
 } key_def;
 
 enum {
@@ -68,22 +70,22 @@ static const key_def KEYS[K_COUNT] = {
     [K_AUG_EN] = {"augmentation", "enabled", K_BOOL, 1, 0, 1, 0, "true|false", 0, {1}},
     [K_AUG_MODEL] = {"augmentation", "model", K_ENUM, 1, 0, 1, 0, "tf|full", 0, {0}},
     [K_AUG_GAIN] = {"augmentation", "tf_gain", K_NUM, 1, -1000, 1000, 0, "1/s^3", 0, {65}},
-    [K_AUG_POLE] = {"augmentation", "tf_pole_radps", K_NUM, 1, 0, 1e9, 1, "rad/s", 0, {10}},
+    [K_AUG_POLE] = {"augmentation", "tf_pole_radps", K_NUM, 1, 0, 0, 0, "rad/s", 0, {10}, 1},
     [K_AUG_SCALE] = {"augmentation", "scale", K_NUM, 1, 0, 2, 0, "-", 0, {0.5}},
-    [K_AUG_HPZ] = {"augmentation", "hp_z", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.2}},
+    [K_AUG_HPZ] = {"augmentation", "hp_z", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.2}, 1},
     [K_SX] = {"washout", "scale_x", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
     [K_SY] = {"washout", "scale_y", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
     [K_SZ] = {"washout", "scale_z", K_NUM, 1, 0, 2, 0, "-", 0, {0.5}},
     [K_SP] = {"washout", "scale_p", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
     [K_SQ] = {"washout", "scale_q", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
     [K_SR] = {"washout", "scale_r", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
-    [K_HPX] = {"washout", "hp_x", K_NUM, 3, 0, 0, 0, HP3, 0, {0.8, 1.0, 0.0}},
-    [K_HPY] = {"washout", "hp_y", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.0}},
-    [K_HPZ] = {"washout", "hp_z", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.2}},
-    [K_HPP] = {"washout", "hp_p", K_NUM, 2, 0, 0, 0, HP2, 0, {1.0, 1.0}},
-    [K_HPQ] = {"washout", "hp_q", K_NUM, 2, 0, 0, 0, HP2, 0, {0.8, 1.0}},
-    [K_HPR] = {"washout", "hp_r", K_NUM, 2, 0, 0, 0, HP2, 0, {1.0, 1.0}},
-    [K_TILT_LP] = {"washout", "tilt_lp", K_NUM, 2, 0, 0, 0, HP2, 0, {2.0, 1.0}},
+    [K_HPX] = {"washout", "hp_x", K_NUM, 3, 0, 0, 0, HP3, 0, {0.8, 1.0, 0.0}, 1},
+    [K_HPY] = {"washout", "hp_y", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.0}, 1},
+    [K_HPZ] = {"washout", "hp_z", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.2}, 1},
+    [K_HPP] = {"washout", "hp_p", K_NUM, 2, 0, 0, 0, HP2, 0, {1.0, 1.0}, 1},
+    [K_HPQ] = {"washout", "hp_q", K_NUM, 2, 0, 0, 0, HP2, 0, {0.8, 1.0}, 1},
+    [K_HPR] = {"washout", "hp_r", K_NUM, 2, 0, 0, 0, HP2, 0, {1.0, 1.0}, 1},
+    [K_TILT_LP] = {"washout", "tilt_lp", K_NUM, 2, 0, 0, 0, HP2, 0, {2.0, 1.0}, 1},
     [K_TILT_RATE] = {"washout", "tilt_rate_limit_degps", K_NUM, 1, 0, 30, 1, "deg/s", 0, {3.0}},
     [K_BASE] = {"platform", "base_joints_m", K_NUM, 18, -50, 50, 0, "x y z of six joints, m", 1, {0}},
     [K_TOP] = {"platform", "top_joints_m", K_NUM, 18, -50, 50, 0, "x y z of six joints, m", 1, {0}},
@@ -308,8 +310,6 @@ static int on_key(void *user, const char *section, const char *name, const char 
 /* Counts and ranges of every key, after the whole file was read. */
 static int check_keys(parse_state *s)
 {
-    const double rate_hz = s->key_line[K_RATE] ? s->v[K_RATE][0] : KEYS[K_RATE].def[0];
-    const double w_max_radps = 0.1 * M_PI * rate_hz; /* a tenth of the Nyquist frequency */
     for (int k = 0; k < K_COUNT && !s->failed; k++) {
         const key_def *d = &KEYS[k];
         const int line = s->key_line[k];
@@ -331,28 +331,13 @@ static int check_keys(parse_state *s)
             fail(s, line, k, "%s", detail);
             break;
         }
+        if (d->by_block)
+            continue;
         char detail[200];
-        if (strcmp(d->what, HP3) == 0 || strcmp(d->what, HP2) == 0) {
-            const double wn = s->v[k][0], zeta = s->v[k][1], wb = d->count == 3 ? s->v[k][2] : 0.0;
-            if (!(wn > 0.0 && wn <= w_max_radps))
-                snprintf(detail, sizeof detail, "wn = %g rad/s must be in (0, %g] (a tenth of Nyquist at %g Hz)", wn,
-                         w_max_radps, rate_hz);
-            else if (!(zeta > 0.0 && zeta <= 5.0))
-                snprintf(detail, sizeof detail, "zeta = %g must be in (0, 5]", zeta);
-            else if (!(wb >= 0.0 && wb <= w_max_radps))
-                snprintf(detail, sizeof detail, "wb = %g rad/s must be 0 (second order) or in (0, %g]", wb, w_max_radps);
-            else
-                continue;
-            fail(s, line, k, "%s", detail);
-            break;
-        }
-        double hi = d->hi;
-        if (k == K_AUG_POLE)
-            hi = w_max_radps;
         for (int i = 0; i < d->count; i++) {
             const double x = s->v[k][i];
             const int whole = d->kind != K_INT || x == floor(x);
-            if ((d->lo_open ? x > d->lo : x >= d->lo) && x <= hi && whole)
+            if ((d->lo_open ? x > d->lo : x >= d->lo) && x <= d->hi && whole)
                 continue;
             char which[48] = "", unit[16] = "";
             if (d->count == 18)
@@ -367,7 +352,7 @@ static int check_keys(parse_state *s)
                 snprintf(detail, sizeof detail, "%s%g is not a whole number", which, x);
             else
                 snprintf(detail, sizeof detail, "%s%.15g%s is outside %s%g, %g]", which, x, unit,
-                         d->lo_open ? "(" : "[", d->lo, hi);
+                         d->lo_open ? "(" : "[", d->lo, d->hi);
             fail(s, s->v_line[k][i], k, "%s", detail);
             break;
         }
@@ -605,9 +590,36 @@ static int check_can(parse_state *s, gc_conf *c, const gc_hexapod *h)
     return check_can_busload(s, &c->can);
 }
 
-/* Cross-checks between keys. */
+/* The filter blocks' own checks at the motion rate (the ranges of the by_block keys), in key order. */
+static int check_filters(parse_state *s, const gc_conf *c)
+{
+    static const int AUGMENT_FIELD_KEY[] = {[GC_AUGMENT_F_TF_GAIN] = K_AUG_GAIN, [GC_AUGMENT_F_TF_POLE] = K_AUG_POLE,
+                                            [GC_AUGMENT_F_HP_Z] = K_AUG_HPZ};
+    static const int WASHOUT_FIELD_KEY[] = {
+        [GC_WASHOUT_F_HP_X] = K_HPX, [GC_WASHOUT_F_HP_Y] = K_HPY, [GC_WASHOUT_F_HP_Z] = K_HPZ,
+        [GC_WASHOUT_F_HP_P] = K_HPP, [GC_WASHOUT_F_HP_Q] = K_HPQ, [GC_WASHOUT_F_HP_R] = K_HPR,
+        [GC_WASHOUT_F_TILT_LP] = K_TILT_LP, [GC_WASHOUT_F_TILT_RATE] = K_TILT_RATE};
+    char d[200];
+    int k = -1;
+    const gc_augment_field af = gc_augment_check(&c->augment, c->rate_hz, d, sizeof d);
+    if (af != GC_AUGMENT_F_OK) {
+        k = AUGMENT_FIELD_KEY[af];
+    } else {
+        const gc_washout_field wf = gc_washout_check(&c->washout, c->rate_hz, d, sizeof d);
+        if (wf != GC_WASHOUT_F_OK)
+            k = WASHOUT_FIELD_KEY[wf];
+    }
+    if (k < 0)
+        return 0;
+    fail(s, s->key_line[k] ? s->key_line[k] : s->key_line[K_RATE], k, "%s", d);
+    return -1;
+}
+
+/* The blocks' own checks, and the cross-checks between keys. */
 static int check_conf(parse_state *s, gc_conf *c)
 {
+    if (check_filters(s, c) != 0)
+        return -1;
     if (s->key_line[K_SIGMA] && s->key_line[K_INTENSITY]) {
         char d[32];
         snprintf(d, sizeof d, "%d", s->key_line[K_INTENSITY]);

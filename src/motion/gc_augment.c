@@ -5,13 +5,30 @@
 
 #include "util/gc_err.h"
 
+gc_augment_field gc_augment_check(const gc_augment_params *p, double rate_hz, char *err, size_t err_len)
+{
+    const double w_max_radps = GC_FILTER_W_MAX_RADPS(rate_hz);
+    if (!isfinite(p->tf_gain))
+        return gc_errf(err, err_len, "%g must be finite", p->tf_gain), GC_AUGMENT_F_TF_GAIN;
+    if (!(p->tf_pole_radps > 0.0 && p->tf_pole_radps <= w_max_radps))
+        return gc_errf(err, err_len, "%.15g rad/s is outside (0, %g]", p->tf_pole_radps, w_max_radps),
+               GC_AUGMENT_F_TF_POLE;
+    if (gc_hp_check(&p->hp_z, 1, rate_hz, err, err_len) != 0)
+        return GC_AUGMENT_F_HP_Z;
+    return GC_AUGMENT_F_OK;
+}
+
 int gc_augment_init(gc_augment *a, const gc_augment_params *p, double dt_s, char *err, size_t err_len)
 {
+    static const char *const FIELD[] = {"", "tf_gain", "tf_pole_radps", "hp_z"};
     char sub[160];
     memset(a, 0, sizeof *a);
+    if (!(dt_s > 0.0))
+        return gc_errf(err, err_len, "augmentation: sample time %g s must be positive", dt_s);
+    const gc_augment_field f = gc_augment_check(p, 1.0 / dt_s, sub, sizeof sub);
+    if (f != GC_AUGMENT_F_OK)
+        return gc_errf(err, err_len, "augmentation %s: %s", FIELD[f], sub);
     a->p = *p;
-    if (!isfinite(p->tf_gain))
-        return gc_errf(err, err_len, "augmentation tf_gain must be finite");
     if (gc_lti_init_order2(&a->tf, p->tf_pole_radps, 1.0, dt_s, sub, sizeof sub) != 0)
         return gc_errf(err, err_len, "augmentation tf_pole_radps: %s", sub);
     gc_lti_scale_output(&a->tf, 0, p->tf_gain); /* K/(s^2 + 2 a s + a^2) = K/(s+a)^2 */

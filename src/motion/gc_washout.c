@@ -14,12 +14,48 @@ int gc_washout_trans_filter(gc_lti *f, const gc_hp_params *hp, double dt_s, char
     return gc_lti_init_order3(f, hp->wn_radps, hp->zeta, hp->wb_radps, dt_s, err, err_len);
 }
 
+int gc_hp_check(const gc_hp_params *hp, int with_wb, double rate_hz, char *err, size_t err_len)
+{
+    const double w_max_radps = GC_FILTER_W_MAX_RADPS(rate_hz);
+    const double wb = with_wb ? hp->wb_radps : 0.0;
+    if (!(hp->wn_radps > 0.0 && hp->wn_radps <= w_max_radps))
+        return gc_errf(err, err_len, "wn = %g rad/s must be in (0, %g] (a tenth of Nyquist at %g Hz)", hp->wn_radps,
+                       w_max_radps, rate_hz);
+    if (!(hp->zeta > 0.0 && hp->zeta <= 5.0))
+        return gc_errf(err, err_len, "zeta = %g must be in (0, 5]", hp->zeta);
+    if (!(wb >= 0.0 && wb <= w_max_radps))
+        return gc_errf(err, err_len, "wb = %g rad/s must be 0 (second order) or in (0, %g]", wb, w_max_radps);
+    return 0;
+}
+
+gc_washout_field gc_washout_check(const gc_washout_params *p, double rate_hz, char *err, size_t err_len)
+{
+    for (int i = 0; i < 3; i++)
+        if (gc_hp_check(&p->hp_trans[i], 1, rate_hz, err, err_len) != 0)
+            return (gc_washout_field)(GC_WASHOUT_F_HP_X + i);
+    for (int i = 0; i < 3; i++)
+        if (gc_hp_check(&p->hp_rot[i], 0, rate_hz, err, err_len) != 0)
+            return (gc_washout_field)(GC_WASHOUT_F_HP_P + i);
+    if (gc_hp_check(&p->tilt_lp, 0, rate_hz, err, err_len) != 0)
+        return GC_WASHOUT_F_TILT_LP;
+    if (!(p->tilt_rate_limit_radps > 0.0))
+        return gc_errf(err, err_len, "%g rad/s must be positive", p->tilt_rate_limit_radps), GC_WASHOUT_F_TILT_RATE;
+    return GC_WASHOUT_F_OK;
+}
+
 int gc_washout_init(gc_washout *w, const gc_washout_params *p, double dt_s, char *err, size_t err_len)
 {
     static const char *const axis[3] = {"x", "y", "z"};
     static const char *const rot[3] = {"p", "q", "r"};
+    static const char *const FIELD[] = {"", "hp_x", "hp_y", "hp_z", "hp_p", "hp_q", "hp_r", "tilt_lp",
+                                        "tilt_rate_limit_radps"};
     char sub[160];
     memset(w, 0, sizeof *w);
+    if (!(dt_s > 0.0))
+        return gc_errf(err, err_len, "washout: sample time %g s must be positive", dt_s);
+    const gc_washout_field f = gc_washout_check(p, 1.0 / dt_s, sub, sizeof sub);
+    if (f != GC_WASHOUT_F_OK)
+        return gc_errf(err, err_len, "washout %s: %s", FIELD[f], sub);
     w->p = *p;
     w->dt_s = dt_s;
     for (int i = 0; i < 3; i++) {
@@ -33,8 +69,6 @@ int gc_washout_init(gc_washout *w, const gc_washout_params *p, double dt_s, char
             return gc_errf(err, err_len, "washout tilt_lp: %s", sub);
         gc_lti_scale_output(&w->tilt[i], 0, p->tilt_lp.wn_radps * p->tilt_lp.wn_radps); /* wn^2 x: unit DC gain */
     }
-    if (!(p->tilt_rate_limit_radps > 0.0))
-        return gc_errf(err, err_len, "washout tilt_rate_limit_degps must be positive");
     return 0;
 }
 
