@@ -367,15 +367,10 @@ static void hp_from(const parse_state *s, int k, gc_hp_params *hp)
     hp->wb_radps = KEYS[k].count == 3 ? s->v[k][2] : 0.0;
 }
 
-static void fill_conf(const parse_state *s, gc_conf *c)
+/* [turbulence]: sigma from intensity unless given, the patch length 10 L unless given. */
+static void fill_turb(const parse_state *s, gc_turb_params *t)
 {
-    memset(c, 0, sizeof *c);
-    c->rate_hz = s->v[K_RATE][0];
-    c->thread = s->v[K_THREAD][0] != 0;
-    c->rt_priority = (int)s->v[K_RTPRIO][0];
-    c->turb_source = (gc_turb_source)(int)s->v[K_SOURCE][0];
     static const double intensity_sigma_mps[3] = {1.05, 2.18, 6.35}; /* light, moderate, severe at 21,000 ft */
-    gc_turb_params *t = &c->turb;
     t->sigma_mps = s->key_line[K_SIGMA] ? s->v[K_SIGMA][0] : intensity_sigma_mps[(int)s->v[K_INTENSITY][0]];
     t->L_m = s->v[K_LSCALE][0];
     for (int i = 0; i < 3; i++) {
@@ -392,6 +387,11 @@ static void fill_conf(const parse_state *s, gc_conf *c)
         snprintf(t->cache_dir, sizeof t->cache_dir, "%s", s->str[K_CACHE]);
     t->background = s->v[K_BACKGROUND][0] != 0;
     t->threads = (int)s->v[K_TTHREADS][0];
+}
+
+/* [augmentation] and [washout] (the tilt rate from deg/s to rad/s). */
+static void fill_filters(const parse_state *s, gc_conf *c)
+{
     c->augment.enabled = s->v[K_AUG_EN][0] != 0;
     c->augment.tf_gain = s->v[K_AUG_GAIN][0];
     c->augment.tf_pole_radps = s->v[K_AUG_POLE][0];
@@ -405,6 +405,11 @@ static void fill_conf(const parse_state *s, gc_conf *c)
     }
     hp_from(s, K_TILT_LP, &c->washout.tilt_lp);
     c->washout.tilt_rate_limit_radps = s->v[K_TILT_RATE][0] * M_PI / 180.0;
+}
+
+/* [platform]: the geometry and the leg limits. */
+static void fill_platform(const parse_state *s, gc_conf *c)
+{
     for (int i = 0; i < GC_LEGS; i++)
         for (int j = 0; j < 3; j++) {
             c->base_joints_m[i][j] = s->v[K_BASE][3 * i + j];
@@ -417,6 +422,11 @@ static void fill_conf(const parse_state *s, gc_conf *c)
     c->legs.accel_max_mps2 = s->v[K_LACC][0];
     for (int j = 0; j < 3; j++)
         c->pilot_offset_m[j] = s->v[K_PILOT][j];
+}
+
+/* After fill_platform: the bus gets the stroke, the park pose defaults to 5 % into it. */
+static void fill_can(const parse_state *s, gc_conf *c)
+{
     c->can_enabled = s->v[K_CAN_EN][0] != 0;
     gc_can_conf *cc = &c->can;
     const char *ifn = s->key_line[K_CAN_IF] ? s->str[K_CAN_IF] : "can0";
@@ -446,6 +456,20 @@ static void fill_conf(const parse_state *s, gc_conf *c)
     cc->ramp_speed_mps = s->v[K_CAN_RAMP][0];
     cc->watchdog_s = s->v[K_CAN_WD][0] * 1e-3;
     cc->park_timeout_s = s->v[K_CAN_PARKT][0];
+}
+
+/* The checked values into c, each block's section into its params. */
+static void fill_conf(const parse_state *s, gc_conf *c)
+{
+    memset(c, 0, sizeof *c);
+    c->rate_hz = s->v[K_RATE][0];
+    c->thread = s->v[K_THREAD][0] != 0;
+    c->rt_priority = (int)s->v[K_RTPRIO][0];
+    c->turb_source = (gc_turb_source)(int)s->v[K_SOURCE][0];
+    fill_turb(s, &c->turb);
+    fill_filters(s, c);
+    fill_platform(s, c);
+    fill_can(s, c);
     c->augment_full = (int)s->v[K_AUG_MODEL][0] == 1;
     /* a relative data-file path is relative to the configuration file's directory */
     const char *name = s->str[K_AUG_AIRCRAFT], *slash = strrchr(s->path, '/');
