@@ -8,6 +8,7 @@
 #include <string.h>
 #include <strings.h>
 
+#include "drives/gc_can.h"
 #include "drives/gc_canopen.h"
 #include "util/gc_err.h"
 #include "util/gc_ini.h"
@@ -497,12 +498,11 @@ static const int CANBUS_FIELD_KEY[GC_CANBUS_F_COUNT] = {
 /* The interface name, then the bus block's own rules (gc_canbus_check), blamed on their keys. */
 static int check_can_bus(parse_state *s, const gc_can_conf *cc)
 {
-    const char *ifn = s->key_line[K_CAN_IF] ? s->str[K_CAN_IF] : "can0";
-    if (strlen(ifn) == 0 || strlen(ifn) > 15 || strpbrk(ifn, "/ \t")) {
-        fail(s, can_line(s, K_CAN_IF), K_CAN_IF, "'%s' is not an interface name (1..15 characters, no '/' or blank)", ifn);
+    char d[320];
+    if (gc_can_ifname_check(s->key_line[K_CAN_IF] ? s->str[K_CAN_IF] : "can0", d, sizeof d) != 0) {
+        fail(s, can_line(s, K_CAN_IF), K_CAN_IF, "%s", d);
         return -1;
     }
-    char d[320];
     const gc_canbus_field f = gc_canbus_check(&cc->bus, d, sizeof d);
     if (f == GC_CANBUS_F_OK)
         return 0;

@@ -194,15 +194,24 @@ static int open_fail(gc_can_socket *s, int errnum, const char *step, char *err, 
     return -errnum;
 }
 
+int gc_can_ifname_check(const char *ifname, char *err, size_t err_len)
+{
+    const size_t max_len = sizeof ((gc_can_socket *)0)->ifname - 1; /* IFNAMSIZ - 1 */
+    if (!ifname || !ifname[0] || strlen(ifname) > max_len || strpbrk(ifname, "/ \t"))
+        return gc_errf(err, err_len, "'%s' is not an interface name (1..%zu characters, no '/' or blank)",
+                       ifname ? ifname : "", max_len),
+               -EINVAL;
+    return 0;
+}
+
 int gc_can_socket_open(gc_can_socket *s, const char *ifname, const uint8_t *node_ids, int n_nodes, char *err,
                        size_t err_len)
 {
     memset(s, 0, sizeof *s);
     s->fd = -1;
-    if (!ifname || !ifname[0] || strlen(ifname) >= sizeof s->ifname)
-        return gc_errf(err, err_len, "CAN interface name '%s' must have 1..%zu characters", ifname ? ifname : "",
-                       sizeof s->ifname - 1),
-               -EINVAL;
+    char why[128];
+    if (gc_can_ifname_check(ifname, why, sizeof why) != 0)
+        return gc_errf(err, err_len, "CAN socket: %s", why), -EINVAL;
     memcpy(s->ifname, ifname, strlen(ifname) + 1);
     if (n_nodes < 1 || n_nodes > GC_CAN_SOCKET_MAX_NODES || !node_ids)
         return gc_errf(err, err_len, "CAN socket on '%s': %d nodes, must be 1..%d", ifname, n_nodes,

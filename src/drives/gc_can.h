@@ -97,7 +97,11 @@ typedef struct gc_can_socket {
     uint32_t rxq_ovfl;   /* last kernel receive-queue drop count (SO_RXQ_OVFL, cumulative) */
 } gc_can_socket;
 
-/* Opens a raw CAN socket on ifname, bound to that interface, non-blocking (O_NONBLOCK, and every send
+/* A SocketCAN interface name: 1..15 characters (IFNAMSIZ - 1) with no '/' or blank (names the kernel
+ * refuses). Returns 0, or -EINVAL with "'NAME' is not an interface name (...)". */
+int gc_can_ifname_check(const char *ifname, char *err, size_t err_len);
+
+/* Opens a raw CAN socket on ifname (checked by gc_can_ifname_check), bound to that interface, non-blocking (O_NONBLOCK, and every send
  * with MSG_DONTWAIT), receiving only standard data frames with the COB-IDs of node_ids[0..n_nodes-1]
  * (TPDO1 0x180+id, SDO response 0x580+id, EMCY 0x080+id, heartbeat 0x700+id; node ids 1..127) and the
  * error frames CAN_ERR_BUSOFF | CAN_ERR_CRTL | CAN_ERR_ACK, with SO_RXQ_OVFL on so receive-queue
