@@ -18,17 +18,17 @@ gc_augment_field gc_augment_check(const gc_augment_params *p, double rate_hz, ch
     return GC_AUGMENT_F_OK;
 }
 
+static const char *const FIELD_NAME[] = {"", "tf_gain", "tf_pole_radps", "hp_z"}; /* by gc_augment_field */
+
 int gc_augment_init(gc_augment *a, const gc_augment_params *p, double dt_s, char *err, size_t err_len)
 {
-    static const char *const FIELD[] = {"", "tf_gain", "tf_pole_radps", "hp_z"};
-    char sub[160];
     memset(a, 0, sizeof *a);
-    if (!(dt_s > 0.0))
-        return gc_errf(err, err_len, "augmentation: sample time %g s must be positive", dt_s);
-    const gc_augment_field f = gc_augment_check(p, 1.0 / dt_s, sub, sizeof sub);
-    if (f != GC_AUGMENT_F_OK)
-        return gc_errf(err, err_len, "augmentation %s: %s", FIELD[f], sub);
     a->p = *p;
+    char sub[160];
+    /* a step that is not positive is refused by gc_lti_init below */
+    const gc_augment_field f = dt_s > 0.0 ? gc_augment_check(p, 1.0 / dt_s, sub, sizeof sub) : GC_AUGMENT_F_OK;
+    if (f != GC_AUGMENT_F_OK)
+        return gc_errf(err, err_len, "augmentation %s: %s", FIELD_NAME[f], sub);
     if (gc_lti_init_order2(&a->tf, p->tf_pole_radps, 1.0, dt_s, sub, sizeof sub) != 0)
         return gc_errf(err, err_len, "augmentation tf_pole_radps: %s", sub);
     gc_lti_scale_output(&a->tf, 0, p->tf_gain); /* K/(s^2 + 2 a s + a^2) = K/(s+a)^2 */

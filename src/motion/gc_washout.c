@@ -43,19 +43,21 @@ gc_washout_field gc_washout_check(const gc_washout_params *p, double rate_hz, ch
     return GC_WASHOUT_F_OK;
 }
 
+static const char *const FIELD_NAME[] = {"", "hp_x", "hp_y", "hp_z", "hp_p", "hp_q", "hp_r", "tilt_lp",
+                                         "tilt_rate_limit_radps"}; /* by gc_washout_field */
+
 int gc_washout_init(gc_washout *w, const gc_washout_params *p, double dt_s, char *err, size_t err_len)
 {
     static const char *const axis[3] = {"x", "y", "z"};
     static const char *const rot[3] = {"p", "q", "r"};
-    static const char *const FIELD[] = {"", "hp_x", "hp_y", "hp_z", "hp_p", "hp_q", "hp_r", "tilt_lp",
-                                        "tilt_rate_limit_radps"};
     char sub[160];
     memset(w, 0, sizeof *w);
-    if (!(dt_s > 0.0))
-        return gc_errf(err, err_len, "washout: sample time %g s must be positive", dt_s);
-    const gc_washout_field f = gc_washout_check(p, 1.0 / dt_s, sub, sizeof sub);
-    if (f != GC_WASHOUT_F_OK)
-        return gc_errf(err, err_len, "washout %s: %s", FIELD[f], sub);
+    /* a step that is not positive is refused by gc_lti_init below */
+    if (dt_s > 0.0) {
+        const gc_washout_field f = gc_washout_check(p, 1.0 / dt_s, sub, sizeof sub);
+        if (f != GC_WASHOUT_F_OK)
+            return gc_errf(err, err_len, "washout %s: %s", FIELD_NAME[f], sub);
+    }
     w->p = *p;
     w->dt_s = dt_s;
     for (int i = 0; i < 3; i++) {
