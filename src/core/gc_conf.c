@@ -198,12 +198,8 @@ static int parse_numbers(parse_state *s, int k, const char *value)
         if (*p == '\0')
             return 0;
         const size_t len = strcspn(p, " \t,");
-        char *end;
-        errno = 0;
-        const double x = strtod(p, &end);
-        /* ERANGE with a tiny result is underflow (a denormal or 0): a finite number, accepted */
-        const int overflow = errno == ERANGE && fabs(x) > 1.0;
-        if (end != p + len || len == 0 || overflow || !isfinite(x)) {
+        double x;
+        if (gc_ini_number(p, len, &x) != 0) {
             char tok[48];
             snprintf(tok, sizeof tok, "%.*s%s", (int)(len < 40 ? len : 40), p, len > 40 ? "..." : "");
             fail(s, s->in.line, k, "'%s' is not a finite number", tok);

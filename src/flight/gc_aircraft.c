@@ -120,16 +120,6 @@ static void on_line_problem(void *user, const gc_ini_lines *r, gc_ini_problem wh
     fail(s, r->line, -1, msg);
 }
 
-/* A whole finite number and nothing else; returns 0 or -1. */
-static int parse_number(const char *value, double *x)
-{
-    char *end;
-    errno = 0;
-    *x = strtod(value, &end);
-    const int overflow = errno == ERANGE && fabs(*x) > 1.0; /* an underflow to ~0 is accepted */
-    return (end == value || *end != '\0' || overflow || !isfinite(*x)) ? -1 : 0;
-}
-
 static void store_value(parse_state *s, int k, const char *value)
 {
     char msg[160];
@@ -143,7 +133,7 @@ static void store_value(parse_state *s, int k, const char *value)
         return;
     }
     double x;
-    if (parse_number(value, &x) != 0) {
+    if (gc_ini_number(value, strlen(value), &x) != 0) { /* the whole value, one finite number */
         snprintf(msg, sizeof msg, "'%.60s' is not a finite number", value);
         fail(s, s->in.line, k, msg);
         return;

@@ -1,7 +1,20 @@
 /* gc_ini: the line reader of both INI loaders (see gc_ini.h). */
 #include "util/gc_ini.h"
 
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
 #include <string.h>
+
+int gc_ini_number(const char *p, size_t len, double *x)
+{
+    char *end;
+    errno = 0;
+    *x = strtod(p, &end);
+    /* ERANGE with a tiny result is underflow (a denormal or 0): a finite number, accepted */
+    const int overflow = errno == ERANGE && fabs(*x) > 1.0;
+    return (len == 0 || end != p + len || overflow || !isfinite(*x)) ? -1 : 0;
+}
 
 int gc_ini_section(const gc_ini_lines *r, const char *name)
 {

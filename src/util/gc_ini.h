@@ -39,6 +39,11 @@ typedef struct gc_ini_lines {
  * NULL at the end. */
 char *gc_ini_read_line(char *str, int num, void *stream);
 
+/* The number that is exactly the len characters at p: 0 with it in *x, or -1 when they are not one
+ * finite number (trailing characters, nan, inf, an overflow; an underflow to a denormal or 0 is a
+ * finite number, accepted). Parsed in place, so a number is never cut at a buffer's length. */
+int gc_ini_number(const char *p, size_t len, double *x);
+
 /* Index of name among r->sections, or -1. */
 int gc_ini_section(const gc_ini_lines *r, const char *name);
 
