@@ -780,6 +780,52 @@ static void test_can_refusals(void **state)
     }
 }
 
+/* The bus block's own rules (gc_canbus_check) come back on their [can] key and line: a SYNC period with
+ * no exact 0x60C2 interpolation period (at a motion rate whose step it equals), and a following window
+ * below one count for the drives' 0x6065. */
+static void test_can_block_rules(void **state)
+{
+    (void)state;
+    char *on = t_splice(g_shipped, t_find_entry(g_shipped, "can", "enabled", false), "enabled = true");
+    char *rate = t_splice(on, t_find_entry(on, "motion", "rate_hz", false), "rate_hz = 389.10505836575876");
+    const t_entry sync = t_find_entry(rate, "can", "sync_period_us", false);
+    char *text = t_splice(rate, sync, "sync_period_us = 2570"); /* 257 x 10^-5 s: mantissa above 255 */
+    gc_conf c;
+    char err[T_ERR_LEN], path[T_PATH_LEN];
+    int rc = t_load_text(text, &c, err, sizeof err, path, sizeof path);
+    assert_int_equal(rc, -1);
+    t_check_err(err, path, sync.line,
+                (const char *const[T_MAX_NEEDLES]){"[can] sync_period_us: ", "2570 us has no exact CiA 402 interpolation"});
+    free(text);
+    free(rate);
+    const t_entry fe = t_find_entry(on, "can", "following_error_max_m", false);
+    text = t_splice(on, fe, "following_error_max_m = 0.0000001"); /* 0.1 counts at 1e6 counts/m */
+    rc = t_load_text(text, &c, err, sizeof err, path, sizeof path);
+    assert_int_equal(rc, -1);
+    t_check_err(err, path, fe.line,
+                (const char *const[T_MAX_NEEDLES]){"[can] following_error_max_m: ", "0.1 counts", "0x6065"});
+    free(text);
+    free(on);
+}
+
+/* The hexapod the conf checked the neutral and park poses with is the [platform] geometry, built: the
+ * plugin takes this one. */
+static void test_platform_built(void **state)
+{
+    (void)state;
+    gc_conf c;
+    t_expect_loads(g_shipped, &c);
+    gc_hexapod h;
+    char err[T_ERR_LEN];
+    assert_int_equal(gc_hexapod_init(&h, c.base_joints_m, c.top_joints_m, c.neutral_height_m, err, sizeof err), 0);
+    assert_memory_equal(&c.platform, &h, sizeof h);
+    const gc_pose neutral = {{0, 0, 0}, {0, 0, 0}};
+    double leg_m[GC_LEGS];
+    gc_hexapod_ik(&c.platform, &neutral, leg_m);
+    for (int i = 0; i < GC_LEGS; i++)
+        assert_true(leg_m[i] > c.legs.leg_min_m && leg_m[i] < c.legs.leg_max_m);
+}
+
 /* A denormal is a finite number; a list may start on the indented line after "key =". */
 static void test_underflow_and_list_below_key(void **state)
 {
@@ -813,6 +859,8 @@ int main(void)
         cmocka_unit_test(test_underflow_and_list_below_key),
         cmocka_unit_test(test_can_enabled_loads),
         cmocka_unit_test(test_can_refusals),
+        cmocka_unit_test(test_can_block_rules),
+        cmocka_unit_test(test_platform_built),
     };
     enum { N_FIXED = sizeof fixed / sizeof fixed[0] };
     struct CMUnitTest tests[N_FIXED + T_N_BAD];
