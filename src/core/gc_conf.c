@@ -635,11 +635,9 @@ static int check_filters(parse_state *s, const gc_conf *c)
     return -1;
 }
 
-/* The blocks' own checks, and the cross-checks between keys. */
-static int check_conf(parse_state *s, gc_conf *c)
+/* Between [turbulence] keys, and block 2's data file. */
+static int check_turb_block2(parse_state *s, const gc_conf *c)
 {
-    if (check_filters(s, c) != 0)
-        return -1;
     if (s->key_line[K_SIGMA] && s->key_line[K_INTENSITY]) {
         char d[32];
         snprintf(d, sizeof d, "%d", s->key_line[K_INTENSITY]);
@@ -658,8 +656,13 @@ static int check_conf(parse_state *s, gc_conf *c)
     else if (c->augment_full && !c->block2_aircraft[0])
         fail(s, s->key_line[K_AUG_MODEL], K_AUG_MODEL,
              "full needs [augmentation] aircraft = the block-2 aircraft data file%s", "");
-    if (s->failed)
-        return -1;
+    return s->failed ? -1 : 0;
+}
+
+/* [platform]: the limiter's own check of the leg limits, the geometry built into c->platform (the
+ * hexapod's own check), and the neutral pose inside the stroke. */
+static int check_platform(parse_state *s, gc_conf *c)
+{
     char sub[200];
     static const int LIMITER_FIELD_KEY[] = {[GC_LIMITER_F_LEG_MIN] = K_LMIN, [GC_LIMITER_F_LEG_MAX] = K_LMAX,
                                             [GC_LIMITER_F_SPEED] = K_LSPEED, [GC_LIMITER_F_ACCEL] = K_LACC};
@@ -668,7 +671,6 @@ static int check_conf(parse_state *s, gc_conf *c)
         fail(s, s->key_line[LIMITER_FIELD_KEY[lf]], LIMITER_FIELD_KEY[lf], "%s", sub);
         return -1;
     }
-
     gc_hexapod *h = &c->platform;
     if (gc_hexapod_init(h, c->base_joints_m, c->top_joints_m, c->neutral_height_m, sub, sizeof sub) != 0) {
         fail(s, s->key_line[K_TOP], K_TOP, "%s", sub);
@@ -685,7 +687,15 @@ static int check_conf(parse_state *s, gc_conf *c)
         fail(s, s->key_line[K_NEUTRAL], K_NEUTRAL, "%s", sub);
         return -1;
     }
-    return c->can_enabled ? check_can(s, c, h) : 0;
+    return 0;
+}
+
+/* The blocks' own checks, and the cross-checks between keys. */
+static int check_conf(parse_state *s, gc_conf *c)
+{
+    if (check_filters(s, c) != 0 || check_turb_block2(s, c) != 0 || check_platform(s, c) != 0)
+        return -1;
+    return c->can_enabled ? check_can(s, c, &c->platform) : 0;
 }
 
 int gc_conf_load(gc_conf *c, const char *path, char *err, size_t err_len)
