@@ -8,6 +8,8 @@
 #include <string.h>
 #include <strings.h>
 
+#include "drives/gc_can.h"
+#include "drives/gc_coframe.h"
 #include "util/gc_err.h"
 #include "util/gc_ini.h"
 
@@ -16,7 +18,8 @@
 typedef enum { K_NUM, K_INT, K_BOOL, K_ENUM, K_STR } key_kind; /* K_INT: numbers that must be whole */
 
 /* One key of plugin.conf. Numbers: exactly `count` of them, each in [lo, hi] (lo excluded when
- * lo_open). HP keys (what != NULL and count 2 or 3 "wn zeta [wb]") get their own check. */
+ * lo_open), unless by_block: then the block's check holds the range (it depends on [motion] rate_hz:
+ * the filters "wn zeta [wb]" and the augmentation pole), and conf reports it on this key. */
 typedef struct key_def {
     const char *section, *name;
     key_kind kind;
@@ -26,6 +29,7 @@ typedef struct key_def {
     const char *what;     /* what the numbers are, for messages; or the enum choices "a|b|c" */
     int required;
     double def[6];        /* default for keys with count <= 6 that are not required */
+    int by_block;         /* the range is the block's check (gc_washout_check, gc_augment_check) */
 } key_def;
 
 enum {
@@ -67,22 +71,22 @@ static const key_def KEYS[K_COUNT] = {
     [K_AUG_EN] = {"augmentation", "enabled", K_BOOL, 1, 0, 1, 0, "true|false", 0, {1}},
     [K_AUG_MODEL] = {"augmentation", "model", K_ENUM, 1, 0, 1, 0, "tf|full", 0, {0}},
     [K_AUG_GAIN] = {"augmentation", "tf_gain", K_NUM, 1, -1000, 1000, 0, "1/s^3", 0, {65}},
-    [K_AUG_POLE] = {"augmentation", "tf_pole_radps", K_NUM, 1, 0, 1e9, 1, "rad/s", 0, {10}},
+    [K_AUG_POLE] = {"augmentation", "tf_pole_radps", K_NUM, 1, 0, 0, 0, "rad/s", 0, {10}, 1},
     [K_AUG_SCALE] = {"augmentation", "scale", K_NUM, 1, 0, 2, 0, "-", 0, {0.5}},
-    [K_AUG_HPZ] = {"augmentation", "hp_z", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.2}},
+    [K_AUG_HPZ] = {"augmentation", "hp_z", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.2}, 1},
     [K_SX] = {"washout", "scale_x", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
     [K_SY] = {"washout", "scale_y", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
     [K_SZ] = {"washout", "scale_z", K_NUM, 1, 0, 2, 0, "-", 0, {0.5}},
     [K_SP] = {"washout", "scale_p", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
     [K_SQ] = {"washout", "scale_q", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
     [K_SR] = {"washout", "scale_r", K_NUM, 1, 0, 2, 0, "-", 0, {0.6}},
-    [K_HPX] = {"washout", "hp_x", K_NUM, 3, 0, 0, 0, HP3, 0, {0.8, 1.0, 0.0}},
-    [K_HPY] = {"washout", "hp_y", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.0}},
-    [K_HPZ] = {"washout", "hp_z", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.2}},
-    [K_HPP] = {"washout", "hp_p", K_NUM, 2, 0, 0, 0, HP2, 0, {1.0, 1.0}},
-    [K_HPQ] = {"washout", "hp_q", K_NUM, 2, 0, 0, 0, HP2, 0, {0.8, 1.0}},
-    [K_HPR] = {"washout", "hp_r", K_NUM, 2, 0, 0, 0, HP2, 0, {1.0, 1.0}},
-    [K_TILT_LP] = {"washout", "tilt_lp", K_NUM, 2, 0, 0, 0, HP2, 0, {2.0, 1.0}},
+    [K_HPX] = {"washout", "hp_x", K_NUM, 3, 0, 0, 0, HP3, 0, {0.8, 1.0, 0.0}, 1},
+    [K_HPY] = {"washout", "hp_y", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.0}, 1},
+    [K_HPZ] = {"washout", "hp_z", K_NUM, 3, 0, 0, 0, HP3, 0, {1.0, 1.0, 0.2}, 1},
+    [K_HPP] = {"washout", "hp_p", K_NUM, 2, 0, 0, 0, HP2, 0, {1.0, 1.0}, 1},
+    [K_HPQ] = {"washout", "hp_q", K_NUM, 2, 0, 0, 0, HP2, 0, {0.8, 1.0}, 1},
+    [K_HPR] = {"washout", "hp_r", K_NUM, 2, 0, 0, 0, HP2, 0, {1.0, 1.0}, 1},
+    [K_TILT_LP] = {"washout", "tilt_lp", K_NUM, 2, 0, 0, 0, HP2, 0, {2.0, 1.0}, 1},
     [K_TILT_RATE] = {"washout", "tilt_rate_limit_degps", K_NUM, 1, 0, 30, 1, "deg/s", 0, {3.0}},
     [K_BASE] = {"platform", "base_joints_m", K_NUM, 18, -50, 50, 0, "x y z of six joints, m", 1, {0}},
     [K_TOP] = {"platform", "top_joints_m", K_NUM, 18, -50, 50, 0, "x y z of six joints, m", 1, {0}},
@@ -102,10 +106,10 @@ static const key_def KEYS[K_COUNT] = {
     [K_CAN_HBP] = {"can", "heartbeat_producer_ms", K_INT, 1, 1, 65535, 0, "ms", 0, {100}},
     [K_CAN_HBT] = {"can", "heartbeat_timeout_ms", K_INT, 1, 1, 65535, 0, "ms", 0, {250}},
     [K_CAN_SDOT] = {"can", "sdo_timeout_ms", K_INT, 1, 1, 10000, 0, "ms", 0, {100}},
-    [K_CAN_BOOTT] = {"can", "boot_timeout_ms", K_INT, 1, 1, 60000, 0, "ms", 0, {2000}},
+    [K_CAN_BOOTT] = {"can", "boot_timeout_ms", K_INT, 1, 1, 60000, 0, "ms", 0, {GC_CANBUS_BOOT_TIMEOUT_MS_DEFAULT}},
     [K_CAN_RETRIES] = {"can", "startup_retries", K_INT, 1, 0, 10, 0, "-", 0, {1}},
     [K_CAN_FOLLOW] = {"can", "following_error_max_m", K_NUM, 1, 0, 1, 1, "m", 0, {0.02}},
-    [K_CAN_TPDO_MISS] = {"can", "tpdo_miss_max", K_INT, 1, 1, 1000, 0, "cycles", 0, {10}},
+    [K_CAN_TPDO_MISS] = {"can", "tpdo_miss_max", K_INT, 1, 1, 1000, 0, "cycles", 0, {GC_CANBUS_TPDO_MISS_MAX_DEFAULT}},
     [K_CAN_PARK] = {"can", "park_leg_m", K_NUM, 1, 0, 50, 1, "m", 0, {0}},
     [K_CAN_RAMP] = {"can", "ramp_speed_mps", K_NUM, 1, 0, 10, 1, "m/s", 0, {0.1}},
     [K_CAN_WD] = {"can", "watchdog_ms", K_INT, 1, 1, 10000, 0, "ms", 0, {250}},
@@ -146,35 +150,19 @@ static void fail(parse_state *s, int line, int key, const char *fmt, const char 
         gc_errf(s->err, s->err_len, "%s:%d: %s", s->path, line, msg);
 }
 
-static int section_known(const char *name)
-{
-    for (int k = 0; k < K_COUNT; k++)
-        if (strcmp(KEYS[k].section, name) == 0)
-            return 1;
-    return 0;
-}
+static const char *const SECTIONS[] = {"motion", "turbulence", "augmentation", "washout", "platform", "can"};
 
-/* inih reader: counts lines, refuses lines longer than inih's buffer and checks [section] headers
- * (they must start in column 1, since inih reads an indented line as a continuation, and name a
- * known section, even one without keys). */
-static char *read_line(char *str, int num, void *stream)
+/* The reader's report of a raw line (see gc_ini_read_line). */
+static void on_line_problem(void *user, const gc_ini_lines *r, gc_ini_problem what, const char *detail)
 {
-    parse_state *s = stream;
-    if (!gc_ini_fgets(str, num, &s->in))
-        return NULL;
-    if (s->in.too_long) {
-        char d[32];
-        snprintf(d, sizeof d, "%d", num - 2);
-        fail(s, s->in.line, -1, "line is longer than %s characters; split a long list over indented lines", d);
-    }
-    char name[64];
-    const int header = gc_ini_header(str, name, sizeof name);
-    if (header < 0)
-        fail(s, s->in.line, -1, "a [section] header must start in column 1%s", "");
-    else if (header > 0 && !section_known(name))
-        fail(s, s->in.line, -1, "unknown section [%s] (known: motion turbulence augmentation washout platform can)",
-             name);
-    return str;
+    parse_state *s = user;
+    if (what == GC_INI_TOO_LONG)
+        fail(s, r->line, -1, "line is longer than %s characters; split a long list over indented lines", detail);
+    else if (what == GC_INI_HEADER_INDENTED)
+        fail(s, r->line, -1, "a [section] header must start in column 1%s", "");
+    else if (what == GC_INI_UNKNOWN_SECTION)
+        fail(s, r->line, -1, "unknown section [%s] (known: motion turbulence augmentation washout platform can)",
+             detail);
 }
 
 static int find_key(const char *section, const char *name, int *section_known)
@@ -210,12 +198,8 @@ static int parse_numbers(parse_state *s, int k, const char *value)
         if (*p == '\0')
             return 0;
         const size_t len = strcspn(p, " \t,");
-        char *end;
-        errno = 0;
-        const double x = strtod(p, &end);
-        /* ERANGE with a tiny result is underflow (a denormal or 0): a finite number, accepted */
-        const int overflow = errno == ERANGE && fabs(x) > 1.0;
-        if (end != p + len || len == 0 || overflow || !isfinite(x)) {
+        double x;
+        if (gc_ini_number(p, len, &x) != 0) {
             char tok[48];
             snprintf(tok, sizeof tok, "%.*s%s", (int)(len < 40 ? len : 40), p, len > 40 ? "..." : "");
             fail(s, s->in.line, k, "'%s' is not a finite number", tok);
@@ -323,8 +307,6 @@ static int on_key(void *user, const char *section, const char *name, const char 
 /* Counts and ranges of every key, after the whole file was read. */
 static int check_keys(parse_state *s)
 {
-    const double rate_hz = s->key_line[K_RATE] ? s->v[K_RATE][0] : KEYS[K_RATE].def[0];
-    const double w_max_radps = 0.1 * M_PI * rate_hz; /* a tenth of the Nyquist frequency */
     for (int k = 0; k < K_COUNT && !s->failed; k++) {
         const key_def *d = &KEYS[k];
         const int line = s->key_line[k];
@@ -346,28 +328,13 @@ static int check_keys(parse_state *s)
             fail(s, line, k, "%s", detail);
             break;
         }
+        if (d->by_block)
+            continue;
         char detail[200];
-        if (strcmp(d->what, HP3) == 0 || strcmp(d->what, HP2) == 0) {
-            const double wn = s->v[k][0], zeta = s->v[k][1], wb = d->count == 3 ? s->v[k][2] : 0.0;
-            if (!(wn > 0.0 && wn <= w_max_radps))
-                snprintf(detail, sizeof detail, "wn = %g rad/s must be in (0, %g] (a tenth of Nyquist at %g Hz)", wn,
-                         w_max_radps, rate_hz);
-            else if (!(zeta > 0.0 && zeta <= 5.0))
-                snprintf(detail, sizeof detail, "zeta = %g must be in (0, 5]", zeta);
-            else if (!(wb >= 0.0 && wb <= w_max_radps))
-                snprintf(detail, sizeof detail, "wb = %g rad/s must be 0 (second order) or in (0, %g]", wb, w_max_radps);
-            else
-                continue;
-            fail(s, line, k, "%s", detail);
-            break;
-        }
-        double hi = d->hi;
-        if (k == K_AUG_POLE)
-            hi = w_max_radps;
         for (int i = 0; i < d->count; i++) {
             const double x = s->v[k][i];
             const int whole = d->kind != K_INT || x == floor(x);
-            if ((d->lo_open ? x > d->lo : x >= d->lo) && x <= hi && whole)
+            if ((d->lo_open ? x > d->lo : x >= d->lo) && x <= d->hi && whole)
                 continue;
             char which[48] = "", unit[16] = "";
             if (d->count == 18)
@@ -382,7 +349,7 @@ static int check_keys(parse_state *s)
                 snprintf(detail, sizeof detail, "%s%g is not a whole number", which, x);
             else
                 snprintf(detail, sizeof detail, "%s%.15g%s is outside %s%g, %g]", which, x, unit,
-                         d->lo_open ? "(" : "[", d->lo, hi);
+                         d->lo_open ? "(" : "[", d->lo, d->hi);
             fail(s, s->v_line[k][i], k, "%s", detail);
             break;
         }
@@ -397,15 +364,10 @@ static void hp_from(const parse_state *s, int k, gc_hp_params *hp)
     hp->wb_radps = KEYS[k].count == 3 ? s->v[k][2] : 0.0;
 }
 
-static void fill_conf(const parse_state *s, gc_conf *c)
+/* [turbulence]: sigma from intensity unless given, the patch length 10 L unless given. */
+static void fill_turb(const parse_state *s, gc_turb_params *t)
 {
-    memset(c, 0, sizeof *c);
-    c->rate_hz = s->v[K_RATE][0];
-    c->thread = s->v[K_THREAD][0] != 0;
-    c->rt_priority = (int)s->v[K_RTPRIO][0];
-    c->turb_source = (gc_turb_source)(int)s->v[K_SOURCE][0];
     static const double intensity_sigma_mps[3] = {1.05, 2.18, 6.35}; /* light, moderate, severe at 21,000 ft */
-    gc_turb_params *t = &c->turb;
     t->sigma_mps = s->key_line[K_SIGMA] ? s->v[K_SIGMA][0] : intensity_sigma_mps[(int)s->v[K_INTENSITY][0]];
     t->L_m = s->v[K_LSCALE][0];
     for (int i = 0; i < 3; i++) {
@@ -422,6 +384,11 @@ static void fill_conf(const parse_state *s, gc_conf *c)
         snprintf(t->cache_dir, sizeof t->cache_dir, "%s", s->str[K_CACHE]);
     t->background = s->v[K_BACKGROUND][0] != 0;
     t->threads = (int)s->v[K_TTHREADS][0];
+}
+
+/* [augmentation] and [washout] (the tilt rate from deg/s to rad/s). */
+static void fill_filters(const parse_state *s, gc_conf *c)
+{
     c->augment.enabled = s->v[K_AUG_EN][0] != 0;
     c->augment.tf_gain = s->v[K_AUG_GAIN][0];
     c->augment.tf_pole_radps = s->v[K_AUG_POLE][0];
@@ -435,6 +402,11 @@ static void fill_conf(const parse_state *s, gc_conf *c)
     }
     hp_from(s, K_TILT_LP, &c->washout.tilt_lp);
     c->washout.tilt_rate_limit_radps = s->v[K_TILT_RATE][0] * M_PI / 180.0;
+}
+
+/* [platform]: the geometry and the leg limits. */
+static void fill_platform(const parse_state *s, gc_conf *c)
+{
     for (int i = 0; i < GC_LEGS; i++)
         for (int j = 0; j < 3; j++) {
             c->base_joints_m[i][j] = s->v[K_BASE][3 * i + j];
@@ -447,6 +419,11 @@ static void fill_conf(const parse_state *s, gc_conf *c)
     c->legs.accel_max_mps2 = s->v[K_LACC][0];
     for (int j = 0; j < 3; j++)
         c->pilot_offset_m[j] = s->v[K_PILOT][j];
+}
+
+/* After fill_platform: the bus gets the stroke, the park pose defaults to 5 % into it. */
+static void fill_can(const parse_state *s, gc_conf *c)
+{
     c->can_enabled = s->v[K_CAN_EN][0] != 0;
     gc_can_conf *cc = &c->can;
     const char *ifn = s->key_line[K_CAN_IF] ? s->str[K_CAN_IF] : "can0";
@@ -476,6 +453,20 @@ static void fill_conf(const parse_state *s, gc_conf *c)
     cc->ramp_speed_mps = s->v[K_CAN_RAMP][0];
     cc->watchdog_s = s->v[K_CAN_WD][0] * 1e-3;
     cc->park_timeout_s = s->v[K_CAN_PARKT][0];
+}
+
+/* The checked values into c, each block's section into its params. */
+static void fill_conf(const parse_state *s, gc_conf *c)
+{
+    memset(c, 0, sizeof *c);
+    c->rate_hz = s->v[K_RATE][0];
+    c->thread = s->v[K_THREAD][0] != 0;
+    c->rt_priority = (int)s->v[K_RTPRIO][0];
+    c->turb_source = (gc_turb_source)(int)s->v[K_SOURCE][0];
+    fill_turb(s, &c->turb);
+    fill_filters(s, c);
+    fill_platform(s, c);
+    fill_can(s, c);
     c->augment_full = (int)s->v[K_AUG_MODEL][0] == 1;
     /* a relative data-file path is relative to the configuration file's directory */
     const char *name = s->str[K_AUG_AIRCRAFT], *slash = strrchr(s->path, '/');
@@ -492,60 +483,50 @@ static int can_line(const parse_state *s, int k)
     return s->key_line[k] ? s->key_line[k] : s->key_line[K_CAN_EN];
 }
 
-/* [can] cross-checks (only with enabled = true). The bus load is computed into c. */
-static int check_can(parse_state *s, gc_conf *c, const gc_hexapod *h)
+/* The [can] key of each field gc_canbus_check can find at fault. */
+static const int CANBUS_FIELD_KEY[GC_CANBUS_F_COUNT] = {
+    [GC_CANBUS_F_NODE_IDS] = K_CAN_NODES,          [GC_CANBUS_F_COUNTS_PER_M] = K_CAN_CPM,
+    [GC_CANBUS_F_SYNC_PERIOD] = K_CAN_SYNC,        [GC_CANBUS_F_HEARTBEAT_PRODUCER] = K_CAN_HBP,
+    [GC_CANBUS_F_HEARTBEAT_TIMEOUT] = K_CAN_HBT,   [GC_CANBUS_F_SDO_TIMEOUT] = K_CAN_SDOT,
+    [GC_CANBUS_F_FOLLOWING_ERROR] = K_CAN_FOLLOW,  [GC_CANBUS_F_STROKE] = K_LMAX,
+};
+
+/* The interface name, then the bus block's own rules (gc_canbus_check), blamed on their keys. */
+static int check_can_bus(parse_state *s, const gc_can_conf *cc)
 {
-    gc_can_conf *cc = &c->can;
-    const gc_canbus_params *b = &cc->bus;
     char d[320];
-    const char *ifn = s->key_line[K_CAN_IF] ? s->str[K_CAN_IF] : "can0";
-    if (strlen(ifn) == 0 || strlen(ifn) > 15 || strpbrk(ifn, "/ \t")) {
-        fail(s, can_line(s, K_CAN_IF), K_CAN_IF, "'%s' is not an interface name (1..15 characters, no '/' or blank)", ifn);
+    if (gc_can_ifname_check(s->key_line[K_CAN_IF] ? s->str[K_CAN_IF] : "can0", d, sizeof d) != 0) {
+        fail(s, can_line(s, K_CAN_IF), K_CAN_IF, "%s", d);
         return -1;
     }
-    for (int i = 0; i < GC_CANBUS_NODES; i++)
-        for (int j = 0; j < i; j++)
-            if (b->node_ids[i] == b->node_ids[j]) {
-                snprintf(d, sizeof d, "node %u is given twice (legs %d and %d)", (unsigned)b->node_ids[i], j + 1, i + 1);
-                fail(s, can_line(s, K_CAN_NODES), K_CAN_NODES, "%s", d);
-                return -1;
-            }
-    if (!(fabs(b->counts_per_m) >= 1000.0)) {
-        snprintf(d, sizeof d, "%g counts/m: at least 1000 in magnitude (1 mm resolution); negative reverses", b->counts_per_m);
-        fail(s, can_line(s, K_CAN_CPM), K_CAN_CPM, "%s", d);
-        return -1;
-    }
-    const double ends_m[2] = {c->legs.leg_min_m, c->legs.leg_max_m};
-    for (int i = 0; i < 2; i++) {
-        const double counts = (ends_m[i] - b->position_offset_m) * b->counts_per_m;
-        if (fabs(counts) > 2147483647.0) {
-            snprintf(d, sizeof d, "leg %g m is %.0f counts with position_offset_m = %g m: outside int32", ends_m[i], counts,
-                     b->position_offset_m);
-            fail(s, can_line(s, K_CAN_CPM), K_CAN_CPM, "%s", d);
-            return -1;
-        }
-    }
+    const gc_canbus_field f = gc_canbus_check(&cc->bus, d, sizeof d);
+    if (f == GC_CANBUS_F_OK)
+        return 0;
+    const int k = CANBUS_FIELD_KEY[f];
+    fail(s, k == K_LMAX ? s->key_line[K_LMAX] : can_line(s, k), k, "%s", d);
+    return -1;
+}
+
+/* The SYNC period against the motion step. */
+static int check_can_sync(parse_state *s, const gc_conf *c)
+{
+    const gc_can_conf *cc = &c->can;
+    char d[320];
     const double step_us = 1e6 / c->rate_hz;
-    if (fabs(b->sync_period_us - step_us) > 1e-6 * step_us) {
+    if (fabs(cc->bus.sync_period_us - step_us) > 1e-6 * step_us) {
         snprintf(d, sizeof d, "%u us must equal the motion step 1e6 / [motion] rate_hz = %.6g us (one SYNC a step)",
-                 (unsigned)b->sync_period_us, step_us);
+                 (unsigned)cc->bus.sync_period_us, step_us);
         fail(s, can_line(s, K_CAN_SYNC), K_CAN_SYNC, "%s", d);
         return -1;
     }
-    uint8_t mant;
-    int8_t expo;
-    if (gc_co_interp_period(b->sync_period_us, &mant, &expo) != 0) {
-        snprintf(d, sizeof d, "%u us has no exact CiA 402 interpolation period (0x60C2: mantissa 1..255 x 10^-3..-6 s)",
-                 (unsigned)b->sync_period_us);
-        fail(s, can_line(s, K_CAN_SYNC), K_CAN_SYNC, "%s", d);
-        return -1;
-    }
-    if (b->heartbeat_timeout_ms < 1.5 * b->heartbeat_producer_ms) {
-        snprintf(d, sizeof d, "%u ms must be at least 1.5 x heartbeat_producer_ms = %u ms (one lost heartbeat is no fault)",
-                 (unsigned)b->heartbeat_timeout_ms, (unsigned)b->heartbeat_producer_ms);
-        fail(s, can_line(s, K_CAN_HBT), K_CAN_HBT, "%s", d);
-        return -1;
-    }
+    return 0;
+}
+
+/* The park pose: inside the stroke, reachable by the platform h, at a ramp speed the legs can do. */
+static int check_can_park(parse_state *s, const gc_conf *c, const gc_hexapod *h)
+{
+    const gc_can_conf *cc = &c->can;
+    char d[320];
     const double lo_m = c->legs.leg_min_m + 1e-3, hi_m = c->legs.leg_max_m - 1e-3;
     if (!(cc->park_leg_m >= lo_m && cc->park_leg_m <= hi_m)) {
         snprintf(d, sizeof d, "%g m must be within 1 mm of the stroke [leg_min_m, leg_max_m] = [%g, %g] m, inside it",
@@ -568,6 +549,14 @@ static int check_can(parse_state *s, gc_conf *c, const gc_hexapod *h)
         fail(s, can_line(s, K_CAN_RAMP), K_CAN_RAMP, "%s", d);
         return -1;
     }
+    return 0;
+}
+
+/* What stops the platform: the host watchdog (two motion steps at least) and destroy()'s park timeout. */
+static int check_can_stop(parse_state *s, const gc_conf *c)
+{
+    const gc_can_conf *cc = &c->can;
+    char d[320];
     if (cc->watchdog_s < 2.0 / c->rate_hz) {
         snprintf(d, sizeof d, "%g ms is shorter than two motion steps (%g ms)", cc->watchdog_s * 1e3, 2e3 / c->rate_hz);
         fail(s, can_line(s, K_CAN_WD), K_CAN_WD, "%s", d);
@@ -582,6 +571,13 @@ static int check_can(parse_state *s, gc_conf *c, const gc_hexapod *h)
         fail(s, can_line(s, K_CAN_PARKT), K_CAN_PARKT, "%s", d);
         return -1;
     }
+    return 0;
+}
+
+/* The bus load of the configured traffic, computed into cc: at most 80 % worst case. */
+static int check_can_busload(parse_state *s, gc_can_conf *cc)
+{
+    const gc_canbus_params *b = &cc->bus;
     const gc_co_busload_cfg lc = {cc->bitrate_bps, 1e6 / b->sync_period_us, GC_CANBUS_NODES, 1, 6, 6,
                                   (double)b->heartbeat_producer_ms};
     gc_co_busload load;
@@ -592,20 +588,55 @@ static int check_can(parse_state *s, gc_conf *c, const gc_hexapod *h)
     }
     cc->busload_worst_pct = load.worst_pct;
     cc->busload_nominal_pct = load.nominal_pct;
-    if (load.worst_pct > 80.0) {
-        snprintf(d, sizeof d,
-                 "the traffic (SYNC + 6 RPDO1 + 6 TPDO1 every %u us, 6 heartbeats every %u ms) loads the bus to %.1f %% "
-                 "worst case (%.1f %% nominal) at %.0f bit/s; at most 80 %%: raise bitrate or sync_period_us",
-                 (unsigned)b->sync_period_us, (unsigned)b->heartbeat_producer_ms, load.worst_pct, load.nominal_pct,
-                 cc->bitrate_bps);
-        fail(s, can_line(s, K_CAN_BITRATE), K_CAN_BITRATE, "%s", d);
-        return -1;
-    }
-    return 0;
+    if (load.worst_pct <= 80.0)
+        return 0;
+    char d[320];
+    snprintf(d, sizeof d,
+             "the traffic (SYNC + 6 RPDO1 + 6 TPDO1 every %u us, 6 heartbeats every %u ms) loads the bus to %.1f %% "
+             "worst case (%.1f %% nominal) at %.0f bit/s; at most 80 %%: raise bitrate or sync_period_us",
+             (unsigned)b->sync_period_us, (unsigned)b->heartbeat_producer_ms, load.worst_pct, load.nominal_pct,
+             cc->bitrate_bps);
+    fail(s, can_line(s, K_CAN_BITRATE), K_CAN_BITRATE, "%s", d);
+    return -1;
 }
 
-/* Cross-checks between keys. */
-static int check_conf(parse_state *s, gc_conf *c)
+/* [can] checks (only with enabled = true): the bus block's own, then those between [can] and the other
+ * sections. The bus load is computed into c. */
+static int check_can(parse_state *s, gc_conf *c, const gc_hexapod *h)
+{
+    if (check_can_bus(s, &c->can) != 0 || check_can_sync(s, c) != 0 || check_can_park(s, c, h) != 0 ||
+        check_can_stop(s, c) != 0)
+        return -1;
+    return check_can_busload(s, &c->can);
+}
+
+/* The filter blocks' own checks at the motion rate (the ranges of the by_block keys), in key order. */
+static int check_filters(parse_state *s, const gc_conf *c)
+{
+    static const int AUGMENT_FIELD_KEY[] = {[GC_AUGMENT_F_TF_GAIN] = K_AUG_GAIN, [GC_AUGMENT_F_TF_POLE] = K_AUG_POLE,
+                                            [GC_AUGMENT_F_HP_Z] = K_AUG_HPZ};
+    static const int WASHOUT_FIELD_KEY[] = {
+        [GC_WASHOUT_F_HP_X] = K_HPX, [GC_WASHOUT_F_HP_Y] = K_HPY, [GC_WASHOUT_F_HP_Z] = K_HPZ,
+        [GC_WASHOUT_F_HP_P] = K_HPP, [GC_WASHOUT_F_HP_Q] = K_HPQ, [GC_WASHOUT_F_HP_R] = K_HPR,
+        [GC_WASHOUT_F_TILT_LP] = K_TILT_LP, [GC_WASHOUT_F_TILT_RATE] = K_TILT_RATE};
+    char d[200];
+    int k = -1;
+    const gc_augment_field af = gc_augment_check(&c->augment, c->rate_hz, d, sizeof d);
+    if (af != GC_AUGMENT_F_OK) {
+        k = AUGMENT_FIELD_KEY[af];
+    } else {
+        const gc_washout_field wf = gc_washout_check(&c->washout, c->rate_hz, d, sizeof d);
+        if (wf != GC_WASHOUT_F_OK)
+            k = WASHOUT_FIELD_KEY[wf];
+    }
+    if (k < 0)
+        return 0;
+    fail(s, s->key_line[k] ? s->key_line[k] : s->key_line[K_RATE], k, "%s", d);
+    return -1;
+}
+
+/* Between [turbulence] keys, and block 2's data file. */
+static int check_turb_block2(parse_state *s, const gc_conf *c)
 {
     if (s->key_line[K_SIGMA] && s->key_line[K_INTENSITY]) {
         char d[32];
@@ -625,23 +656,29 @@ static int check_conf(parse_state *s, gc_conf *c)
     else if (c->augment_full && !c->block2_aircraft[0])
         fail(s, s->key_line[K_AUG_MODEL], K_AUG_MODEL,
              "full needs [augmentation] aircraft = the block-2 aircraft data file%s", "");
-    else if (!(c->legs.leg_max_m > c->legs.leg_min_m)) {
-        char d[96];
-        snprintf(d, sizeof d, "%g m must be above leg_min_m = %g m", c->legs.leg_max_m, c->legs.leg_min_m);
-        fail(s, s->key_line[K_LMAX], K_LMAX, "%s", d);
-    }
-    if (s->failed)
-        return -1;
+    return s->failed ? -1 : 0;
+}
 
-    gc_hexapod h;
+/* [platform]: the limiter's own check of the leg limits, the geometry built into c->platform (the
+ * hexapod's own check), and the neutral pose inside the stroke. */
+static int check_platform(parse_state *s, gc_conf *c)
+{
     char sub[200];
-    if (gc_hexapod_init(&h, c->base_joints_m, c->top_joints_m, c->neutral_height_m, sub, sizeof sub) != 0) {
+    static const int LIMITER_FIELD_KEY[] = {[GC_LIMITER_F_LEG_MIN] = K_LMIN, [GC_LIMITER_F_LEG_MAX] = K_LMAX,
+                                            [GC_LIMITER_F_SPEED] = K_LSPEED, [GC_LIMITER_F_ACCEL] = K_LACC};
+    const gc_limiter_field lf = gc_limiter_check(&c->legs, sub, sizeof sub);
+    if (lf != GC_LIMITER_F_OK) {
+        fail(s, s->key_line[LIMITER_FIELD_KEY[lf]], LIMITER_FIELD_KEY[lf], "%s", sub);
+        return -1;
+    }
+    gc_hexapod *h = &c->platform;
+    if (gc_hexapod_init(h, c->base_joints_m, c->top_joints_m, c->neutral_height_m, sub, sizeof sub) != 0) {
         fail(s, s->key_line[K_TOP], K_TOP, "%s", sub);
         return -1;
     }
     const gc_pose neutral = {{0, 0, 0}, {0, 0, 0}};
     double leg_m[GC_LEGS];
-    gc_hexapod_ik(&h, &neutral, leg_m);
+    gc_hexapod_ik(h, &neutral, leg_m);
     for (int i = 0; i < GC_LEGS; i++) {
         if (leg_m[i] > c->legs.leg_min_m && leg_m[i] < c->legs.leg_max_m)
             continue;
@@ -650,7 +687,15 @@ static int check_conf(parse_state *s, gc_conf *c)
         fail(s, s->key_line[K_NEUTRAL], K_NEUTRAL, "%s", sub);
         return -1;
     }
-    return c->can_enabled ? check_can(s, c, &h) : 0;
+    return 0;
+}
+
+/* The blocks' own checks, and the cross-checks between keys. */
+static int check_conf(parse_state *s, gc_conf *c)
+{
+    if (check_filters(s, c) != 0 || check_turb_block2(s, c) != 0 || check_platform(s, c) != 0)
+        return -1;
+    return c->can_enabled ? check_can(s, c, &c->platform) : 0;
 }
 
 int gc_conf_load(gc_conf *c, const char *path, char *err, size_t err_len)
@@ -668,7 +713,11 @@ int gc_conf_load(gc_conf *c, const char *path, char *err, size_t err_len)
         gc_errf(err, err_len, "%s: cannot open: %s", s->path, path ? strerror(errno) : "no path");
         goto out;
     }
-    const int ini_rc = ini_parse_stream(read_line, s, on_key, s);
+    s->in.sections = SECTIONS;
+    s->in.n_sections = (int)(sizeof SECTIONS / sizeof SECTIONS[0]);
+    s->in.report = on_line_problem;
+    s->in.user = s;
+    const int ini_rc = ini_parse_stream(gc_ini_read_line, &s->in, on_key, s);
     /* inih returns the first line it found wrong (a syntax error, or a line our handler refused);
      * a syntax error before our first error is the one to report */
     if (ini_rc < 0 || (ini_rc > 0 && (!s->failed || ini_rc < s->fail_line))) {

@@ -8,12 +8,14 @@
 #include <stdbool.h>
 #include <stddef.h>
 
-#include "motion/gc_augment.h"
-#include "drives/gc_canbus.h"
+/* Only each block's parameters (its small *_params.h, or the plain geometry of gc_hexapod.h), not its
+ * state or code: gc_conf holds and checks what the blocks take, the plugin includes the blocks. */
+#include "drives/gc_canbus_params.h"
+#include "motion/gc_augment_params.h"
 #include "motion/gc_hexapod.h"
-#include "motion/gc_limiter.h"
-#include "turb/gc_turb.h"
-#include "motion/gc_washout.h"
+#include "motion/gc_limiter_params.h"
+#include "motion/gc_washout_params.h"
+#include "turb/gc_turb_params.h"
 
 typedef enum gc_turb_source { GC_TURB_OFF = 0, GC_TURB_HOST = 1, GC_TURB_PLUGIN = 2 } gc_turb_source;
 
@@ -41,6 +43,7 @@ typedef struct gc_conf {
     gc_washout_params washout;     /* [washout] (tilt rate in rad/s here, deg/s in the file) */
     double base_joints_m[GC_LEGS][3], top_joints_m[GC_LEGS][3]; /* [platform] */
     double neutral_height_m;
+    gc_hexapod platform;           /* [platform] the geometry above, built and checked: the plugin's hexapod */
     gc_limiter_params legs;        /* [platform] leg_min_m leg_max_m leg_speed_max_mps leg_accel_max_mps2 */
     double pilot_offset_m[3];      /* [platform] pilot reference point in F_S, m */
     bool can_enabled;              /* [can] enabled */
@@ -48,7 +51,8 @@ typedef struct gc_conf {
 } gc_conf;
 
 /* Reads and checks path (every value range, the cross-checks between keys, the platform geometry and
- * the neutral pose within the leg range). Returns 0, or -1 with a one-line message in err. */
+ * the neutral pose within the leg range, with the hexapod built into c->platform). Returns 0, or -1 with
+ * a one-line message in err. */
 int gc_conf_load(gc_conf *c, const char *path, char *err, size_t err_len);
 
 #endif
