@@ -10,6 +10,8 @@
 
 #include "drives/gc_can.h"
 #include "drives/gc_coframe.h"
+#include "turb/gc_patchy.h"
+#include "turb/gc_turbbox.h"
 #include "util/gc_err.h"
 #include "util/gc_ini.h"
 
@@ -642,13 +644,16 @@ static int check_turb_block2(parse_state *s, const gc_conf *c)
         char d[32];
         snprintf(d, sizeof d, "%d", s->key_line[K_INTENSITY]);
         fail(s, s->key_line[K_SIGMA], K_SIGMA, "give sigma_mps or intensity, not both (intensity is on line %s)", d);
-    } else if (c->turb.dims.n[0] % 2 || c->turb.dims.n[1] % 2 || c->turb.dims.n[2] % 2 ||
-             (double)c->turb.dims.n[0] * c->turb.dims.n[1] * c->turb.dims.n[2] > 268435456.0)
-        fail(s, s->key_line[K_GRID], K_GRID, "every count must be even and their product at most 2^28%s", "");
-    else if (c->turb.patch_length_m > 0.5 * c->turb.dims.n[0] * c->turb.dims.d_m[0]) {
-        char d[160];
-        snprintf(d, sizeof d, "%g m does not fit twice in the box length %g m (grid x spacing along x)",
-                 c->turb.patch_length_m, c->turb.dims.n[0] * c->turb.dims.d_m[0]);
+        return -1;
+    }
+    char d[200];
+    const gc_turbbox_field bf = gc_turbbox_check(&c->turb.dims, d, sizeof d);
+    if (bf != GC_TURBBOX_F_OK) {
+        const int k = bf == GC_TURBBOX_F_GRID ? K_GRID : K_SPACING;
+        fail(s, s->key_line[k], k, "%s", d);
+    } else if (gc_patchy_check(c->turb.dims.n[0], c->turb.dims.d_m[0], c->turb.patchy_kurtosis, c->turb.patch_length_m,
+                               d, sizeof d) != 0) {
+        /* checked with patchy = false too: switching it on later must not turn a valid file invalid */
         fail(s, s->key_line[K_PATCHLEN] ? s->key_line[K_PATCHLEN] : s->key_line[K_GRID], K_PATCHLEN, "%s", d);
     } else if (s->str[K_AUG_AIRCRAFT][0] && !c->block2_aircraft[0])
         fail(s, s->key_line[K_AUG_AIRCRAFT], K_AUG_AIRCRAFT,

@@ -86,7 +86,7 @@ static int patchy_weights(double kurtosis, int *m_out, double *f_out, char *err,
     return 0;
 }
 
-static int patchy_check(int n, double dx_m, double kurtosis, double patch_length_m, char *err, size_t err_len)
+int gc_patchy_check(int n, double dx_m, double kurtosis, double patch_length_m, char *err, size_t err_len)
 {
     if (!(kurtosis <= 9.0))
         return gc_errf(err, err_len, "patchy kurtosis %g is outside (3, 9] (9: Gaussian sigma; 3 or less: off)",
@@ -213,7 +213,7 @@ int gc_patchy_init(gc_patchy *p, int n, double dx_m, double kurtosis, double pat
         return 0; /* disabled: sigma = 1 */
     int m = 0;
     double f = 0.0;
-    if (patchy_check(n, dx_m, kurtosis, patch_length_m, err, err_len) != 0 ||
+    if (gc_patchy_check(n, dx_m, kurtosis, patch_length_m, err, err_len) != 0 ||
         patchy_weights(kurtosis, &m, &f, err, err_len) != 0)
         return -1;
     patchy_work w;

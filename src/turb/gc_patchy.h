@@ -31,6 +31,11 @@ int gc_patchy_init(gc_patchy *p, int n, double dx_m, double kurtosis, double pat
                    char *err, size_t err_len);
 void gc_patchy_free(gc_patchy *p);
 
+/* The one rule on the modulation's parameters (gc_patchy_init applies it when the modulation is on):
+ * kurtosis at most 9, n >= 4 samples at dx_m > 0, and a positive patch length that fits twice in the
+ * period n dx_m. Returns 0, or -1 with a message. */
+int gc_patchy_check(int n, double dx_m, double kurtosis, double patch_length_m, char *err, size_t err_len);
+
 /* sigma at distance xi_m along the box x axis (periodic, linear interpolation). 1 when disabled. */
 double gc_patchy_at(const gc_patchy *p, double xi_m);
 

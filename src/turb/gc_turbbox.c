@@ -7,20 +7,32 @@
 
 #include "util/gc_err.h"
 
-int gc_turbbox_alloc(gc_turbbox *b, const gc_box_dims *dims, char *err, size_t err_len)
+gc_turbbox_field gc_turbbox_check(const gc_box_dims *dims, char *err, size_t err_len)
 {
-    memset(b, 0, sizeof *b);
-    double total = 1.0;
+    double total = 1.0; /* points */
     for (int i = 0; i < 3; i++) {
         if (dims->n[i] < 4 || dims->n[i] > 65536 || dims->n[i] % 2 != 0)
-            return gc_errf(err, err_len, "turbulence grid: %d points on axis %d; each axis needs an even number in "
-                           "4..65536", dims->n[i], i + 1);
+            return gc_errf(err, err_len, "every count must be even, in 4..65536 (axis %d has %d points)", i + 1,
+                           dims->n[i]),
+                   GC_TURBBOX_F_GRID;
         if (!(dims->d_m[i] > 0.0) || !isfinite(dims->d_m[i]))
-            return gc_errf(err, err_len, "turbulence spacing %g m on axis %d must be positive", dims->d_m[i], i + 1);
+            return gc_errf(err, err_len, "%g m on axis %d must be positive", dims->d_m[i], i + 1),
+                   GC_TURBBOX_F_SPACING;
         total *= dims->n[i];
     }
     if (total > 268435456.0)
-        return gc_errf(err, err_len, "turbulence grid of %.0f points is larger than 2^28", total);
+        return gc_errf(err, err_len, "%.0f points: every count must be even and their product at most 2^28", total),
+               GC_TURBBOX_F_GRID;
+    return GC_TURBBOX_F_OK;
+}
+
+int gc_turbbox_alloc(gc_turbbox *b, const gc_box_dims *dims, char *err, size_t err_len)
+{
+    memset(b, 0, sizeof *b);
+    char sub[160];
+    const gc_turbbox_field f = gc_turbbox_check(dims, sub, sizeof sub);
+    if (f != GC_TURBBOX_F_OK)
+        return gc_errf(err, err_len, "turbulence %s: %s", f == GC_TURBBOX_F_GRID ? "grid" : "spacing", sub);
     b->dims = *dims;
     b->nz_pad = 2 * ((size_t)dims->n[2] / 2 + 1);
     b->n_floats = (size_t)dims->n[0] * (size_t)dims->n[1] * b->nz_pad;

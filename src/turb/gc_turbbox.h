@@ -22,8 +22,13 @@ typedef struct gc_turbbox {
     float *u[3];      /* the three components, m/s */
 } gc_turbbox;
 
-/* Allocates the arrays (FFTW-aligned). Returns 0, or -1 with a message (bad dimensions: each n even,
- * 4..65536, total points <= 2^28; out of memory). */
+/* The one rule on a box's dimensions: each n even in 4..65536, n0 n1 n2 <= 2^28 points, each spacing
+ * positive. Returns GC_TURBBOX_F_OK, or the field at fault with a message in err (for the key's name). */
+typedef enum gc_turbbox_field { GC_TURBBOX_F_OK = 0, GC_TURBBOX_F_GRID, GC_TURBBOX_F_SPACING } gc_turbbox_field;
+gc_turbbox_field gc_turbbox_check(const gc_box_dims *dims, char *err, size_t err_len);
+
+/* Allocates the arrays (FFTW-aligned). Returns 0, or -1 with a message (dimensions refused by
+ * gc_turbbox_check; out of memory). */
 int gc_turbbox_alloc(gc_turbbox *b, const gc_box_dims *dims, char *err, size_t err_len);
 void gc_turbbox_free(gc_turbbox *b);
 

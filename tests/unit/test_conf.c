@@ -642,7 +642,7 @@ static const t_bad_case BAD_CASES[] = {
     {"turb_kurtosis_gaussian", T_LINE, "turbulence", "patchy_kurtosis", "patchy_kurtosis = 3", 0,
      {"[turbulence] patchy_kurtosis: 3 is outside [3.01, 9]"}},
     {"turb_patch_too_long", T_LINE, "turbulence", "patchy_kurtosis", "patch_length_m = 30000", 0,
-     {"[turbulence] patch_length_m: 30000 m does not fit twice in the box length 40960 m"}},
+     {"[turbulence] patch_length_m: patch length 30000 m does not fit twice in the box length 40960 m"}},
     {"turb_threads", T_LINE, "turbulence", "threads", "threads = 0", 0, {"[turbulence] threads: 0 is outside [1, 16]"}},
     {"aug_input", T_LINE, "augmentation", "input", "input = uvw", 0, {"'uvw' is not one of w"}},
     {"aircraft_empty", T_LINE, "augmentation", "aircraft", "aircraft =", 0, {"[augmentation] aircraft: missing value"}},
