@@ -1,10 +1,23 @@
-/* Test helpers: sinusoid fitting and continuous transfer functions (header-only, tests only). */
+/* Test helpers: ASSERT_NEAR, sinusoid fitting, continuous transfer functions and a deterministic PRNG
+ * (header-only, tests only; the heap-call counter is in gc_alloc.h, which defines malloc). */
 #ifndef GC_TESTUTIL_H
 #define GC_TESTUTIL_H
 
 #include <complex.h>
 #include <math.h>
 #include <stdint.h>
+
+/* Fails with both values printed when |a - b| > tol, or when either is NaN (tol 0: exactly equal). For
+ * cmocka tests (print_error, fail): include cmocka.h first. */
+#define ASSERT_NEAR(a, b, tol)                                                                         \
+    do {                                                                                               \
+        const double a_ = (a), b_ = (b), tol_ = (tol);                                                 \
+        if (!(fabs(a_ - b_) <= tol_)) {                                                                \
+            print_error("%s = %.17g, %s = %.17g, |diff| = %g > %g\n", #a, a_, #b, b_, fabs(a_ - b_),   \
+                        tol_);                                                                         \
+            fail();                                                                                    \
+        }                                                                                              \
+    } while (0)
 
 /* The 12 OMCT frequencies (ICAO 9625 ed. 4), rad/s. */
 static const double OMCT_W_RADPS[12] = {0.100, 0.158, 0.251, 0.398, 0.631, 1.000,

@@ -12,7 +12,6 @@
 
 #include <errno.h>
 #include <math.h>
-#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -22,42 +21,7 @@
 #include "drives/gc_cia402.h"
 #include "gc_fakedrives.h"
 
-/* ---- allocation counting (as tests/unit/test_flight.c) ---- */
-static atomic_long g_allocs;
-#if defined(__SANITIZE_ADDRESS__)
-int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void *, size_t),
-                                              void (*free_hook)(const volatile void *));
-static void on_malloc(const volatile void *p, size_t n)
-{
-    (void)p;
-    (void)n;
-    atomic_fetch_add_explicit(&g_allocs, 1, memory_order_relaxed);
-}
-static void on_free(const volatile void *p) { (void)p; }
-static void alloc_counting_on(void) { __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free); }
-#else
-void *__libc_malloc(size_t n);
-void *__libc_calloc(size_t count, size_t n);
-void *__libc_realloc(void *p, size_t n);
-void __libc_free(void *p);
-void *malloc(size_t n)
-{
-    atomic_fetch_add_explicit(&g_allocs, 1, memory_order_relaxed);
-    return __libc_malloc(n);
-}
-void *calloc(size_t count, size_t n)
-{
-    atomic_fetch_add_explicit(&g_allocs, 1, memory_order_relaxed);
-    return __libc_calloc(count, n);
-}
-void *realloc(void *p, size_t n)
-{
-    atomic_fetch_add_explicit(&g_allocs, 1, memory_order_relaxed);
-    return __libc_realloc(p, n);
-}
-void free(void *p) { __libc_free(p); }
-static void alloc_counting_on(void) {}
-#endif
+#include "gc_alloc.h" /* the heap-call counter (gc_canbus_cycle must allocate nothing): defines malloc() and friends */
 
 #define PERIOD_US 2000u
 #define CPM 100000.0   /* counts per metre */
@@ -447,19 +411,23 @@ static void test_no_allocation(void **state)
     (void)state;
     static bench b; /* set up outside the counted region */
     bench_init(&b, 0);
-    alloc_counting_on();
-    long allocs = 0;
+    const heap_calls control = counting_control(); /* positive control: the counter does count */
+    assert_int_equal(control.allocs, COUNTING_CONTROL_ALLOCS);
+    assert_int_equal(control.frees, COUNTING_CONTROL_FREES);
+    counting_start();
+    counting_pause(); /* only the cycles count, not the emulated drives */
     for (int k = 0; k < 300; k++) {
         if (k == 60) {
             b.enable = 1;
             legs_at_actual(&b);
         }
         b.now += PERIOD_US;
-        const long before = atomic_load(&g_allocs);
+        counting_resume();
         gc_canbus_cycle(&b.bus, b.now, b.enable, b.legs, &b.st);
-        allocs += atomic_load(&g_allocs) - before;
+        counting_pause();
         gc_fakedrives_react(&b.fd, b.now);
     }
+    const long allocs = (long)counting_stop().allocs;
     assert_int_equal(b.st.phase, GC_CANBUS_RUNNING);
     assert_true(b.st.drives_ready);
     assert_int_equal(allocs, 0);

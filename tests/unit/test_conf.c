@@ -22,6 +22,7 @@
 #include <unistd.h>
 
 #include "core/gc_conf.h"
+#include "gc_testutil.h"
 
 #define T_PI 3.14159265358979323846
 #define T_DEG_RAD (T_PI / 180.0) /* rad per deg */
@@ -30,16 +31,7 @@
 #define T_PATH_LEN 4096          /* temporary file name buffer, bytes */
 #define T_MAX_NEEDLES 4          /* substrings one error case checks */
 
-/* Fails with both values printed when |a - b| > tol (tol 0: the file's decimal, parsed exactly). */
-#define ASSERT_NEAR(a, b, tol)                                                                         \
-    do {                                                                                               \
-        const double a_ = (a), b_ = (b), tol_ = (tol);                                                 \
-        if (!(fabs(a_ - b_) <= tol_)) {                                                                \
-            print_error("%s = %.17g, %s = %.17g, |diff| = %g > %g\n", #a, a_, #b, b_, fabs(a_ - b_),   \
-                        tol_);                                                                         \
-            fail();                                                                                    \
-        }                                                                                              \
-    } while (0)
+/* ASSERT_NEAR (gc_testutil.h) with tol 0: the file's decimal, parsed exactly. */
 
 /* Checks an HP parameter set against wn (rad/s), zeta (-) and wb (rad/s), exactly. */
 #define ASSERT_HP(hp, wn, z, wb)                                                                       \
@@ -676,13 +668,6 @@ static void run_bad_case(void **state)
 
 /* --- [can] --- */
 
-#define t_near(a, b, tol) t_near_at((a), (b), (tol), #a, __LINE__)
-static void t_near_at(double a, double b, double tol, const char *what, int line)
-{
-    if (!(fabs(a - b) <= tol))
-        fail_msg("line %d: %s = %.17g, expected %.17g +- %g", line, what, a, b, tol);
-}
-
 /* The shipped file with [can] enabled = true, then one more edit (NULL: none); the result. */
 static int t_can_load(const char *section, const char *key, const char *line, gc_conf *c, char *err, size_t err_len,
                       int *edit_line)
@@ -723,22 +708,22 @@ static void test_can_enabled_loads(void **state)
     assert_int_equal(c.can.bus.sync_period_us, 2000);
     assert_int_equal(c.can.bus.heartbeat_producer_ms, 100);
     assert_int_equal(c.can.bus.heartbeat_timeout_ms, 250);
-    t_near(c.can.bus.counts_per_m, 1e6, 0.0);
-    t_near(c.can.park_leg_m, 1.75, 0.0);
-    t_near(c.can.watchdog_s, 0.25, 1e-15);
+    ASSERT_NEAR(c.can.bus.counts_per_m, 1e6, 0.0);
+    ASSERT_NEAR(c.can.park_leg_m, 1.75, 0.0);
+    ASSERT_NEAR(c.can.watchdog_s, 0.25, 1e-15);
     /* per 2 ms cycle: SYNC (0 bytes: 47 bits, 55 with stuff bits) + 12 PDOs of 6 bytes (95, 115);
      * heartbeats: 6 x 10/s of 1 byte (55, 65); at 1 Mbit/s */
     const double worst_pct = ((55.0 + 12 * 115.0) * 500.0 + 6 * 10 * 65.0) / 1e6 * 100.0;
     const double nominal_pct = ((47.0 + 12 * 95.0) * 500.0 + 6 * 10 * 55.0) / 1e6 * 100.0;
-    t_near(c.can.busload_worst_pct, worst_pct, 1e-9);
-    t_near(c.can.busload_nominal_pct, nominal_pct, 1e-9);
+    ASSERT_NEAR(c.can.busload_worst_pct, worst_pct, 1e-9);
+    ASSERT_NEAR(c.can.busload_nominal_pct, nominal_pct, 1e-9);
     /* the SYNC period defaults to the motion step */
     if (t_can_load("can", "sync_period_us", "; none", &c, err, sizeof err, &line) != 0)
         fail_msg("%s", err);
     assert_int_equal(c.can.bus.sync_period_us, 2000);
     if (t_can_load("can", "park_leg_m", "; none", &c, err, sizeof err, &line) != 0)
         fail_msg("%s", err);
-    t_near(c.can.park_leg_m, 1.727 + 0.05 * (2.134 - 1.727), 1e-12);
+    ASSERT_NEAR(c.can.park_leg_m, 1.727 + 0.05 * (2.134 - 1.727), 1e-12);
 }
 
 typedef struct t_can_case {

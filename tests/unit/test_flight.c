@@ -16,7 +16,6 @@
 #include <cmocka.h>
 
 #include <math.h>
-#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -41,45 +40,7 @@
 #define REC_MAX_STEPS 50
 #define DT_S 0.002 /* the plugin's 500 Hz frame */
 
-/* ---- allocation counting (gc_flight_step must allocate nothing) ----
- * Without ASan, malloc/calloc/realloc/free are replaced (glibc's documented way) by wrappers that
- * count and forward to glibc's allocator; under ASan (which owns malloc) its malloc hook counts. */
-static atomic_long g_allocs; /* allocation calls so far */
-
-#if defined(__SANITIZE_ADDRESS__)
-int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void *, size_t),
-                                              void (*free_hook)(const volatile void *));
-static void on_malloc(const volatile void *p, size_t n)
-{
-    (void)p;
-    (void)n;
-    atomic_fetch_add_explicit(&g_allocs, 1, memory_order_relaxed);
-}
-static void on_free(const volatile void *p) { (void)p; }
-static void alloc_counting_on(void) { __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free); }
-#else
-void *__libc_malloc(size_t n);
-void *__libc_calloc(size_t count, size_t n);
-void *__libc_realloc(void *p, size_t n);
-void __libc_free(void *p);
-void *malloc(size_t n)
-{
-    atomic_fetch_add_explicit(&g_allocs, 1, memory_order_relaxed);
-    return __libc_malloc(n);
-}
-void *calloc(size_t count, size_t n)
-{
-    atomic_fetch_add_explicit(&g_allocs, 1, memory_order_relaxed);
-    return __libc_calloc(count, n);
-}
-void *realloc(void *p, size_t n)
-{
-    atomic_fetch_add_explicit(&g_allocs, 1, memory_order_relaxed);
-    return __libc_realloc(p, n);
-}
-void free(void *p) { __libc_free(p); }
-static void alloc_counting_on(void) {}
-#endif
+#include "gc_alloc.h" /* the heap-call counter (gc_flight_step must allocate nothing): defines malloc() and friends */
 
 /* ---- helpers ---- */
 
@@ -1062,12 +1023,10 @@ static void test_step_allocates_nothing_and_cost(void **state)
     double *cost = malloc(N * sizeof *cost);
     assert_non_null(cost);
     fly(f, 1.0, 100, NULL, NULL); /* warm up */
-    alloc_counting_on();
-    const long probe = atomic_load(&g_allocs);
-    void *volatile p = malloc(16); /* the counter itself works (in this build, with or without ASan) */
-    free(p);
-    assert_true(atomic_load(&g_allocs) > probe);
-    const long before = atomic_load(&g_allocs);
+    const heap_calls control = counting_control(); /* the counter itself works (with or without ASan) */
+    assert_int_equal(control.allocs, COUNTING_CONTROL_ALLOCS);
+    assert_int_equal(control.frees, COUNTING_CONTROL_FREES);
+    counting_start();
     long s0, r0, s1, r1;
     gc_flight_stats(f, &s0, &r0);
     for (int k = 0; k < N; k++) {
@@ -1088,7 +1047,7 @@ static void test_step_allocates_nothing_and_cost(void **state)
     for (int k = 0; k < 500; k++) /* a gust step after reset: the hardest case for the integrator */
         if (gc_flight_step(f, DT_S, &c, up, &o) != 0)
             fail();
-    const long allocs = atomic_load(&g_allocs) - before;
+    const long allocs = (long)counting_stop().allocs;
     qsort(cost, N, sizeof *cost, cmp_double);
     print_message("gc_flight_step (2 ms, 1 m/s gusts): median %.2f us, 99th percentile %.2f us, max %.2f us; "
                   "%.2f internal steps and %.2f rhs evaluations per frame; %ld allocations\n", 1e6 * cost[N / 2],

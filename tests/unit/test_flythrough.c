@@ -12,7 +12,6 @@
 #include <cmocka.h>
 
 #include <math.h>
-#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -25,45 +24,7 @@
 
 #define DEG (M_PI / 180.0)
 
-/* ---- allocation counting (gc_flythrough_gusts must allocate nothing) ----
- * Without ASan, malloc/calloc/realloc/free are replaced (glibc's documented way) by wrappers that
- * count and forward to glibc's allocator; under ASan (which owns malloc) its malloc hook counts. */
-static atomic_long g_allocs; /* allocation calls so far */
-
-#if defined(__SANITIZE_ADDRESS__)
-int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void *, size_t),
-                                              void (*free_hook)(const volatile void *));
-static void on_malloc(const volatile void *p, size_t n)
-{
-    (void)p;
-    (void)n;
-    atomic_fetch_add_explicit(&g_allocs, 1, memory_order_relaxed);
-}
-static void on_free(const volatile void *p) { (void)p; }
-static void alloc_counting_on(void) { __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free); }
-#else
-void *__libc_malloc(size_t n);
-void *__libc_calloc(size_t count, size_t n);
-void *__libc_realloc(void *p, size_t n);
-void __libc_free(void *p);
-void *malloc(size_t n)
-{
-    atomic_fetch_add_explicit(&g_allocs, 1, memory_order_relaxed);
-    return __libc_malloc(n);
-}
-void *calloc(size_t count, size_t n)
-{
-    atomic_fetch_add_explicit(&g_allocs, 1, memory_order_relaxed);
-    return __libc_calloc(count, n);
-}
-void *realloc(void *p, size_t n)
-{
-    atomic_fetch_add_explicit(&g_allocs, 1, memory_order_relaxed);
-    return __libc_realloc(p, n);
-}
-void free(void *p) { __libc_free(p); }
-static void alloc_counting_on(void) {}
-#endif
+#include "gc_alloc.h" /* the heap-call counter (gc_flythrough_gusts must allocate nothing): defines malloc() and friends */
 
 /* ---- box helpers ---- */
 
@@ -707,14 +668,10 @@ static void test_gusts_no_alloc_and_timing(void **state)
     double batch_ns[BATCHES];
     volatile double sink = 0.0; /* keeps the calls from being optimised away */
     double pos[3] = {0, 0, -6400}, vel[3] = {200, 30, 0}, e[3] = {0.05, 0.03, 0.15};
-    alloc_counting_on();
-    { /* positive control: the counter does see an allocation */
-        const long before = atomic_load(&g_allocs);
-        char *volatile probe_block = malloc(16);
-        free(probe_block);
-        assert_true(atomic_load(&g_allocs) > before);
-    }
-    const long allocs0 = atomic_load(&g_allocs);
+    const heap_calls control = counting_control(); /* positive control: the counter does count */
+    assert_int_equal(control.allocs, COUNTING_CONTROL_ALLOCS);
+    assert_int_equal(control.frees, COUNTING_CONTROL_FREES);
+    counting_start();
     for (int bt = 0; bt < BATCHES; bt++) {
         const double t0 = now_ns();
         for (int c = 0; c < PER_BATCH; c++) { /* 500 Hz along a gentle turn */
@@ -730,7 +687,7 @@ static void test_gusts_no_alloc_and_timing(void **state)
         }
         batch_ns[bt] = (now_ns() - t0) / PER_BATCH;
     }
-    const long allocs = atomic_load(&g_allocs) - allocs0;
+    const long allocs = (long)counting_stop().allocs;
     qsort(batch_ns, BATCHES, sizeof batch_ns[0], cmp_double);
     print_message("gc_flythrough_gusts: %ld allocations in %d calls; %.0f ns per call (median of %d batches of "
                   "%d; 4 probes, patchy on; min %.0f, max %.0f)\n", allocs, BATCHES * PER_BATCH,

@@ -17,6 +17,7 @@
 #include <string.h>
 
 #include "motion/gc_hexapod.h"
+#include "gc_testutil.h"
 
 #define T_PI 3.14159265358979323846
 #define T_DEG_RAD (T_PI / 180.0) /* rad per deg */
@@ -28,16 +29,6 @@
 #define T_TOP_OFFSET_DEG 50.0 /* top joint angle offset from the base pair centre, deg */
 #define T_LEG_SPAN_DEG (T_TOP_OFFSET_DEG - T_BASE_HALF_DEG) /* plan-view angle between b_i and t_i, deg */
 
-/* Fails with both values printed when |a - b| > tol. */
-#define ASSERT_NEAR(a, b, tol)                                                                         \
-    do {                                                                                               \
-        const double a_ = (a), b_ = (b), tol_ = (tol);                                                 \
-        if (!(fabs(a_ - b_) <= tol_)) {                                                                \
-            print_error("%s = %.17g, %s = %.17g, |diff| = %g > %g\n", #a, a_, #b, b_, fabs(a_ - b_),   \
-                        tol_);                                                                         \
-            fail();                                                                                    \
-        }                                                                                              \
-    } while (0)
 
 /* --- deterministic PRNG (splitmix64) --- */
 
