@@ -9,17 +9,7 @@ HOST=$BUILD/gustcue-host
 PLUGIN=$BUILD/gustcue.so
 G=9.80665
 
-n=0
-nfail=0
-ok() { n=$((n + 1)); echo "ok $n - $1"; }
-notok() {
-    n=$((n + 1)); nfail=$((nfail + 1)); echo "not ok $n - $1"
-    shift
-    for d in "$@"; do printf '#   %s\n' "$d"; done
-}
-# check DESC COND: ok when the shell condition COND (a string, evaluated when check runs) is true.
-check() { if eval "$2"; then ok "$1"; else notok "$1"; fi; }
-finish() { echo "1..$n"; [ "$nfail" -eq 0 ]; exit $?; }
+. "$(dirname "$0")/../tap.sh" # ok, notok, check, finish
 
 T=$(mktemp -d "${TMPDIR:-/tmp}/gustcue-host-test.XXXXXX") || exit 1
 trap 'rm -rf "$T"' EXIT

@@ -7,8 +7,9 @@
 # gust step when its CSV has no gust column, default 1 s). Exits non-zero when any check failed.
 #
 # 1. Makes (once) the venv $BUILD/jsbsim-venv and pip-installs jsbsim 1.3.3 into it (the newest
-#    installable release if 1.3.3 does not install). When the venv or the install fails (no network,
-#    no wheel for this python), prints "ok 1 - # SKIP jsbsim not installable: REASON" and exits 0.
+#    installable release if 1.3.3 does not install; tests/make-venv.sh). When the venv or the install
+#    fails (no network, no wheel for this python), prints "ok 1 - # SKIP JSBSim cross-check: its venv cannot
+#    be made here: REASON" and exits 0 (a failure where GC_REQUIRE names jsbsim, tests/run-tests.sh).
 # 2. Runs tests/integration/jsbsim_gust_step.py --w 1 and checks JSBSim's own result against REFERENCE section 6:
 #    a jump of -0.25..-0.50 m/s^2 at the pilot at once, under 30 % of the jump 1.5 s after the step.
 # 3. Compares block 1 (gustcue-host --aircraft data/b747-cruise.ini --scenario gust-step:-1, an updraft:
@@ -20,7 +21,6 @@
 set -u
 BUILD=${BUILD:-build}
 CONF=${GUSTCUE_CONF:-plugin.conf}
-PY=${PYTHON:-python3}
 HOST=$BUILD/gustcue-host
 PLUGIN=$BUILD/gustcue.so
 AIRCRAFT=data/b747-cruise.ini
@@ -32,25 +32,7 @@ W=1
 STEP_T=1        # the JSBSim script's step time, s
 WINDOW=1.5      # the compared part of the histories, s after the step
 
-n=0
-nfail=0
-ok() { n=$((n + 1)); echo "ok $n - $1"; }
-notok() {
-    n=$((n + 1)); nfail=$((nfail + 1)); echo "not ok $n - $1"
-    shift
-    for d in "$@"; do printf '#   %s\n' "$d"; done
-}
-skip() { n=$((n + 1)); echo "ok $n - # SKIP $1"; }
-finish() { echo "1..$n"; [ "$nfail" -eq 0 ]; exit $?; }
-# The whole file is skipped: JSBSim cannot be had here.
-skip_all() {
-    echo "#"
-    echo "# *** SKIP: JSBSim cross-check not run: $1 ***"
-    echo "#"
-    echo "ok 1 - # SKIP jsbsim not installable: $1"
-    echo "1..1"
-    exit 0
-}
+. "$(dirname "$0")/../tap.sh" # ok, notok, skip, skip_all, finish, use_venv
 # comment FILE: the file's lines as TAP comments.
 comment() { sed 's/^/#   /' "$1"; }
 
@@ -59,44 +41,8 @@ trap 'rm -rf "$T"' EXIT
 trap 'exit 1' INT TERM
 
 # ---- JSBSim in its venv (made once) --------------------------------------------------------------
-# pip_install SPEC: installs SPEC quietly into the venv, within PIP_TIMEOUT s if timeout(1) exists.
-pip_install() {
-    to=""
-    command -v timeout >/dev/null 2>&1 && to="timeout $PIP_TIMEOUT"
-    $to "$VPY" -m pip install --disable-pip-version-check --no-input -q --timeout 20 --retries 2 "$1" \
-        >"$T/pip.log" 2>&1
-    prc=$?
-    if [ "$prc" -eq 124 ]; then pip_err="pip install $1 timed out after $PIP_TIMEOUT s"
-    elif [ "$prc" -ne 0 ]; then
-        pip_err=$(grep -i 'error' "$T/pip.log" | tail -n 1)
-        [ -n "$pip_err" ] || pip_err=$(tail -n 1 "$T/pip.log")
-        pip_err="pip install $1 failed (rc $prc): $pip_err"
-    fi
-    return "$prc"
-}
-if ! "$VPY" -c 'import jsbsim' >/dev/null 2>&1; then
-    command -v "$PY" >/dev/null 2>&1 || skip_all "no $PY on PATH"
-    "$PY" -c 'import sys; sys.exit(sys.version_info < (3, 8))' >/dev/null 2>&1 \
-        || skip_all "$PY is not python >= 3.8"
-    if [ ! -x "$VPY" ]; then
-        "$PY" -m venv "$VENV" >"$T/venv.log" 2>&1 \
-            || skip_all "$PY -m venv $VENV failed: $(tail -n 1 "$T/venv.log")"
-    fi
-    t_start=$(date +%s)
-    if ! pip_install "jsbsim==$JSBSIM_PIN"; then
-        # No point in a second try when PyPI cannot be reached.
-        if [ "$prc" -eq 124 ] || grep -qi 'connection\|timed out\|temporary failure\|name resolution' "$T/pip.log"
-        then
-            skip_all "$pip_err (network)"
-        fi
-        echo "# $pip_err; trying the newest jsbsim"
-        pip_install jsbsim || skip_all "$pip_err"
-    fi
-    "$VPY" -c 'import jsbsim' >"$T/import.log" 2>&1 \
-        || skip_all "jsbsim installed but does not import: $(tail -n 1 "$T/import.log")"
-    echo "# installed jsbsim $("$VPY" -c 'import jsbsim; print(jsbsim.__version__)') into $VENV" \
-         "in $(($(date +%s) - t_start)) s"
-fi
+use_venv "JSBSim cross-check" \
+    env PIP_TIMEOUT_S="$PIP_TIMEOUT" sh tests/make-venv.sh "$VENV" jsbsim "jsbsim==$JSBSIM_PIN" jsbsim
 JSBSIM_VERSION=$("$VPY" -c 'import jsbsim; print(jsbsim.__version__)' 2>/dev/null)
 
 # ---- JSBSim's own gust-step response -------------------------------------------------------------

@@ -36,28 +36,11 @@ cleanup() {
 trap cleanup EXIT
 trap 'exit 130' INT
 trap 'exit 143' TERM
-n=0
-nfail=0
-ok() { n=$((n + 1)); echo "ok $n - $1"; }
-not_ok() { n=$((n + 1)); nfail=$((nfail + 1)); echo "not ok $n - $1"; }
-skip_all() {
-    echo "#"
-    echo "# *** SKIP: vcan integration tests not run: $1 ***"
-    echo "#"
-    n=$((n + 1))
-    echo "ok $n - # SKIP vcan integration tests: $1"
-    echo "1..$n"
-    exit 0
-}
-finish() {
-    echo "1..$n"
-    [ "$nfail" -eq 0 ]
-    exit $?
-}
+. "$(dirname "$0")/../tap.sh" # ok, notok, skip_all, finish, use_venv
 
 for f in "$BUILD/gustcue-host" "$BUILD/gustcue.so"; do
     if [ ! -e "$f" ]; then
-        not_ok "$f is built (make check builds it)"
+        notok "$f is built (make check builds it)"
         finish
     fi
 done
@@ -78,20 +61,11 @@ if [ $rc1 -eq 0 ] && [ $rc2 -eq 0 ] && cmp -s "$T/plain.csv" "$T/stall.csv" &&
     awk -v t="$took" 'BEGIN { exit !(t >= 0.4) }'; then
     ok "gustcue-host --stall-at 0.5:0.4: frame 50 waits 0.4 s (run $took s), the CSV is unchanged"
 else
-    not_ok "gustcue-host --stall-at 0.5:0.4: exits $rc1/$rc2, run $took s, CSV $(cmp "$T/plain.csv" "$T/stall.csv" 2>&1 | head -n 1); $(head -n 2 "$T/stall.err" | tr '\n' ' ')"
+    notok "gustcue-host --stall-at 0.5:0.4: exits $rc1/$rc2, run $took s, CSV $(cmp "$T/plain.csv" "$T/stall.csv" 2>&1 | head -n 1); $(head -n 2 "$T/stall.err" | tr '\n' ' ')"
 fi
 
 # 2. the venv with python-can (the drives, the recorder's reader) and canopen (the independent check)
-sh tests/can-venv.sh >"$T/venv.out"
-vrc=$?
-grep '^#' "$T/venv.out"
-venv_line=$(grep -v '^#' "$T/venv.out" | tail -n 1)
-[ "$vrc" -eq 77 ] && skip_all "no python-can/canopen venv: $venv_line"
-if [ "$vrc" -ne 0 ]; then
-    not_ok "tests/can-venv.sh exited $vrc: $venv_line"
-    finish
-fi
-ok "$venv_line"
+use_venv "vcan integration tests" sh tests/can-venv.sh
 
 # 3. the path: native vcan, or the VM
 path=${GUSTCUE_VCAN_PATH:-}
@@ -109,7 +83,7 @@ if [ -z "$path" ] || [ "$path" = native ]; then
         path=native
     else
         why_native="this kernel cannot make a vcan interface ($(tr '\n' ' ' <"$T/ip.err" | sed 's/ *$//')) and has no vcan0 up"
-        [ "$path" = native ] && { not_ok "native vcan (GUSTCUE_VCAN_PATH=native): $why_native"; finish; }
+        [ "$path" = native ] && { notok "native vcan (GUSTCUE_VCAN_PATH=native): $why_native"; finish; }
         path=vm
     fi
 fi
@@ -150,7 +124,8 @@ else
     console_filter <"$T/run.raw" >"$T/run.log"
     if [ $src -eq 125 ] && ! grep -q '^# vcan scenarios on' "$T/run.log"; then
         why=$(grep '^run-in-vm:' "$T/run.log" | tail -n 1)
-        skip_all "no native vcan ($why_native) and the VM is not possible here: ${why:-run-in-vm.sh exited 125}"
+        skip_all "vcan integration tests" \
+            "no native vcan ($why_native) and the VM is not possible here: ${why:-run-in-vm.sh exited 125}"
     fi
     ok "vcan path: QEMU VM (TCG, Debian's kernel; $why_native), [motion] rate_hz $rate"
     VM_ARG=--vm
@@ -161,7 +136,7 @@ grep '^run-in-vm: VM run took' "$T/run.log" | sed 's/^/# /'
 if [ $src -eq 0 ]; then
     ok "the scenarios ($SCENARIOS) ran to their end on the bus ($path, $secs s)"
 else
-    not_ok "the scenarios ran to their end ($path, exit $src, $secs s): $(grep -v '^#' "$T/run.log" | grep . | tail -n 3 | tr '\n' ' ')"
+    notok "the scenarios ran to their end ($path, exit $src, $secs s): $(grep -v '^#' "$T/run.log" | grep . | tail -n 3 | tr '\n' ' ')"
 fi
 echo "# vcan: $path run took $secs s"
 
@@ -171,12 +146,12 @@ crc=$?
 while IFS= read -r line; do
     case $line in
         "ok - "*) ok "${line#ok - }" ;;
-        "not ok - "*) not_ok "${line#not ok - }" ;;
+        "not ok - "*) notok "${line#not ok - }" ;;
         *) echo "# ${line#\# }" ;;
     esac
 done <"$T/check.out"
 if [ $crc -ne 0 ] && [ "$nfail" -eq 0 ]; then
-    not_ok "tests/integration/vcan/vcan_check.py exited $crc"
+    notok "tests/integration/vcan/vcan_check.py exited $crc"
 fi
 # 5. the checks can fail: a copy of the nominal run with one RPDO1 of node 3 dropped, 1 mm added to
 #    leg 1 in one CSV row and the closing NMT pre-operational removed must fail exactly those checks.
@@ -197,7 +172,7 @@ if [ -s "$VC_OUT/nominal/trace.log" ] && [ -s "$VC_OUT/nominal/host.csv" ]; then
     if [ -z "$missed" ] && [ -z "$others" ]; then
         ok "the checks catch a corrupted copy of the nominal run (an RPDO1 dropped, a leg off by 1 mm, no closing NMT)"
     else
-        not_ok "the checks catch a corrupted copy of the nominal run: missed${missed:- nothing}; unexpected: ${others:-none}"
+        notok "the checks catch a corrupted copy of the nominal run: missed${missed:- nothing}; unexpected: ${others:-none}"
     fi
 fi
 

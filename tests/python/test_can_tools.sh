@@ -17,31 +17,13 @@
 set -u
 BUILD=${BUILD:-build}
 VPY=$BUILD/can-venv/bin/python
+. "$(dirname "$0")/../tap.sh" # use_venv (ok, skip_all, notok, finish)
 
 T=$(mktemp -d "${TMPDIR:-/tmp}/gustcue-can-test.XXXXXX") || exit 1
 trap 'rm -rf "$T"' EXIT
 trap 'exit 1' INT TERM
 
-skip_all() {
-    echo "#"
-    echo "# *** SKIP: CAN tool tests not run: $1 ***"
-    echo "#"
-    echo "ok 1 - # SKIP python-can/canopen venv not available: $1"
-    echo "1..1"
-    exit 0
-}
-
-sh tests/can-venv.sh >"$T/venv.out"
-vrc=$?
-grep '^#' "$T/venv.out"
-venv_line=$(grep -v '^#' "$T/venv.out" | tail -n 1)
-[ "$vrc" -eq 77 ] && skip_all "$venv_line"
-if [ "$vrc" -ne 0 ]; then
-    echo "not ok 1 - tests/can-venv.sh exited $vrc: $venv_line"
-    echo "1..1"
-    exit 1
-fi
-echo "ok 1 - $venv_line"
+use_venv "CAN tool tests" sh tests/can-venv.sh
 
 to=""
 command -v timeout >/dev/null 2>&1 && to="timeout 600"

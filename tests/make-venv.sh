@@ -1,0 +1,83 @@
+#!/bin/sh
+# make-venv.sh DIR "MODULE..." "PINNED SPEC..." "UNPINNED SPEC...": makes (once) the venv DIR with the
+# packages a test suite needs from PyPI, for tests/can-venv.sh (python-can, canopen) and
+# tests/integration/test_jsbsim.sh (jsbsim).
+#
+# Nothing is installed when the venv's python already imports every MODULE. Otherwise the venv is made
+# with $PYTHON and the PINNED specs are installed (the UNPINNED ones, the newest releases, when the pins
+# do not install and PyPI could be reached). Prints "# ..." notes, then one last line: on success "venv
+# DIR with NAME VERSION, ...[ (installed in N s)]" (the distributions of the UNPINNED specs) and exit 0;
+# when the venv or the install is impossible (no network, no venv module, no python >= 3.8) the reason
+# and exit 77, which the callers turn into a loud SKIP (tests/tap.sh, use_venv). Environment: PYTHON
+# (the python3 that makes the venv, default python3), PIP_TIMEOUT_S (seconds for an install, default
+# 300). POSIX sh.
+set -u
+[ $# -eq 4 ] || { echo "usage: make-venv.sh DIR \"MODULE...\" \"PINNED SPEC...\" \"UNPINNED SPEC...\""; exit 2; }
+VENV=$1
+IMPORTS=$(echo $2 | sed 's/ /, /g')
+PINS=$3
+UNPINNED=$4
+PY=${PYTHON:-python3}
+VPY=$VENV/bin/python
+PIP_TIMEOUT=${PIP_TIMEOUT_S:-300}
+
+T=$(mktemp -d "${TMPDIR:-/tmp}/gustcue-venv.XXXXXX") || { echo "mktemp failed"; exit 77; }
+trap 'rm -rf "$T"' EXIT
+trap 'exit 1' INT TERM
+
+impossible() {
+    echo "$1"
+    exit 77
+}
+
+# pip_install SPEC...: installs quietly into the venv, within PIP_TIMEOUT s if timeout(1) exists.
+pip_install() {
+    to=""
+    command -v timeout >/dev/null 2>&1 && to="timeout $PIP_TIMEOUT"
+    # shellcheck disable=SC2086
+    $to "$VPY" -m pip install --disable-pip-version-check --no-input -q --timeout 20 --retries 2 "$@" \
+        >"$T/pip.log" 2>&1
+    prc=$?
+    if [ "$prc" -eq 124 ]; then pip_err="pip install $* timed out after $PIP_TIMEOUT s"
+    elif [ "$prc" -ne 0 ]; then
+        pip_err=$(grep -i 'error' "$T/pip.log" | tail -n 1)
+        [ -n "$pip_err" ] || pip_err=$(tail -n 1 "$T/pip.log")
+        pip_err="pip install $* failed (rc $prc): $pip_err"
+    fi
+    return "$prc"
+}
+
+note=""
+if ! "$VPY" -c "import $IMPORTS" >/dev/null 2>&1; then
+    command -v "$PY" >/dev/null 2>&1 || impossible "no $PY on PATH"
+    "$PY" -c 'import sys; sys.exit(sys.version_info < (3, 8))' >/dev/null 2>&1 \
+        || impossible "$PY is not python >= 3.8"
+    if [ ! -x "$VPY" ]; then
+        "$PY" -m venv "$VENV" >"$T/venv.log" 2>&1 \
+            || impossible "$PY -m venv $VENV failed: $(tail -n 1 "$T/venv.log")"
+    fi
+    t_start=$(date +%s)
+    # shellcheck disable=SC2086
+    if ! pip_install $PINS; then
+        # No point in a second try when PyPI cannot be reached.
+        if [ "$prc" -eq 124 ] || grep -qi 'connection\|timed out\|temporary failure\|name resolution' "$T/pip.log"
+        then
+            impossible "$pip_err (network)"
+        fi
+        echo "# $pip_err; trying the newest releases"
+        # shellcheck disable=SC2086
+        pip_install $UNPINNED || impossible "$pip_err"
+    fi
+    "$VPY" -c "import $IMPORTS" >"$T/import.log" 2>&1 \
+        || impossible "installed but not importable: $(tail -n 1 "$T/import.log")"
+    note=" (installed in $(($(date +%s) - t_start)) s)"
+fi
+# shellcheck disable=SC2086
+versions=$("$VPY" - $UNPINNED <<'PYEOF' 2>&1
+import sys
+from importlib.metadata import version
+print(", ".join("%s %s" % (d, version(d)) for d in sys.argv[1:]))
+PYEOF
+) || impossible "$VPY cannot report the versions: $versions"
+echo "venv $VENV with $versions$note"
+exit 0
