@@ -182,6 +182,16 @@ static void emu_init(drive_emu *e, gc_cia402_state s)
     e->fra_cycles = 2;
 }
 
+/* A master (fault reset held for hold cycles, wait cycles between edges) and an emulated drive in state s,
+ * the master aiming at target. */
+static void start(gc_cia402_drive *d, drive_emu *e, unsigned hold, unsigned wait, gc_cia402_state s,
+                  gc_cia402_target target)
+{
+    gc_cia402_init(d, hold, wait);
+    emu_init(e, s);
+    gc_cia402_set_target(d, target);
+}
+
 /* Runs n cycles (statusword -> controlword -> drive), recording the controlwords. */
 static void run(gc_cia402_drive *d, drive_emu *e, int n, uint16_t *cw)
 {
@@ -224,25 +234,19 @@ static void test_fault_reset_sequence(void **state)
     gc_cia402_drive d;
     drive_emu e;
     uint16_t cw[10];
-    gc_cia402_init(&d, 2, 0);
-    emu_init(&e, GC_402_FAULT);
-    gc_cia402_set_target(&d, GC_402_TARGET_ENABLED);
+    start(&d, &e, 2, 0, GC_402_FAULT, GC_402_TARGET_ENABLED);
     run(&d, &e, 8, cw);
     assert_cws(cw, (const uint16_t[]){0x00, 0x80, 0x80, 0x00, 0x06, 0x07, 0x0F, 0x0F}, 8);
     assert_int_equal(e.s, GC_402_OPERATION_ENABLED);
     assert_int_equal(e.edges, 1);
     assert_int_equal(d.fault_resets, 1);
     /* hold of one cycle */
-    gc_cia402_init(&d, 1, 0);
-    emu_init(&e, GC_402_FAULT);
-    gc_cia402_set_target(&d, GC_402_TARGET_ENABLED);
+    start(&d, &e, 1, 0, GC_402_FAULT, GC_402_TARGET_ENABLED);
     run(&d, &e, 7, cw);
     assert_cws(cw, (const uint16_t[]){0x00, 0x80, 0x00, 0x06, 0x07, 0x0F, 0x0F}, 7);
     assert_int_equal(e.s, GC_402_OPERATION_ENABLED);
     /* the 0x80 follows a 0x00 frame even when the previous controlword was enable operation */
-    gc_cia402_init(&d, 1, 0);
-    emu_init(&e, GC_402_OPERATION_ENABLED);
-    gc_cia402_set_target(&d, GC_402_TARGET_ENABLED);
+    start(&d, &e, 1, 0, GC_402_OPERATION_ENABLED, GC_402_TARGET_ENABLED);
     run(&d, &e, 2, cw);
     e.s = GC_402_FAULT_REACTION_ACTIVE; /* the drive trips */
     e.timer = 0;
@@ -293,9 +297,7 @@ static void test_quick_stop_path(void **state)
     gc_cia402_drive d;
     drive_emu e;
     uint16_t cw[12];
-    gc_cia402_init(&d, 0, 0);
-    emu_init(&e, GC_402_SWITCH_ON_DISABLED);
-    gc_cia402_set_target(&d, GC_402_TARGET_ENABLED);
+    start(&d, &e, 0, 0, GC_402_SWITCH_ON_DISABLED, GC_402_TARGET_ENABLED);
     run(&d, &e, 4, cw);
     assert_int_equal(e.s, GC_402_OPERATION_ENABLED);
     gc_cia402_set_target(&d, GC_402_TARGET_QUICK_STOP);
@@ -319,9 +321,7 @@ static void test_quick_stop_path(void **state)
     assert_cws(cw, (const uint16_t[]){0x00, 0x06, 0x07, 0x0F, 0x0F}, 5);
     assert_int_equal(e.s, GC_402_OPERATION_ENABLED);
     /* quick stop from switched on goes to switch on disabled */
-    gc_cia402_init(&d, 0, 0);
-    emu_init(&e, GC_402_SWITCHED_ON);
-    gc_cia402_set_target(&d, GC_402_TARGET_QUICK_STOP);
+    start(&d, &e, 0, 0, GC_402_SWITCHED_ON, GC_402_TARGET_QUICK_STOP);
     run(&d, &e, 2, cw);
     assert_cws(cw, (const uint16_t[]){0x02, 0x02}, 2);
     assert_int_equal(e.s, GC_402_SWITCH_ON_DISABLED);
@@ -333,9 +333,7 @@ static void test_disable_path(void **state)
     gc_cia402_drive d;
     drive_emu e;
     uint16_t cw[8];
-    gc_cia402_init(&d, 0, 0);
-    emu_init(&e, GC_402_OPERATION_ENABLED);
-    gc_cia402_set_target(&d, GC_402_TARGET_DISABLED);
+    start(&d, &e, 0, 0, GC_402_OPERATION_ENABLED, GC_402_TARGET_DISABLED);
     run(&d, &e, 5, cw);
     assert_cws(cw, (const uint16_t[]){0x07, 0x06, 0x00, 0x00, 0x00}, 5);
     assert_int_equal(e.s, GC_402_SWITCH_ON_DISABLED);
