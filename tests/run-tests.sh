@@ -15,7 +15,8 @@
 #   GC_REQUIRE      suites that must run: a skip in one of them counts as a failure, and so does one
 #                   that did not run at all. Short names (jsbsim, vcan, can_tools, fit, host; a unit
 #                   test binary test_can is "can") or file names, separated by spaces. CI sets it.
-#   GC_REQUIRE_ALL  1: every suite and program run is required (no skip anywhere).
+#   GC_REQUIRE_ALL  1: every suite and program run is required: a skip anywhere is a failure. With
+#                   GC_REQUIRE too, the suites it names must also have run (.ci/run sets both).
 set -u
 BUILD=${BUILD:-build}
 export BUILD
