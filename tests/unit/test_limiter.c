@@ -38,17 +38,28 @@ static void track(tracker *t, const double L[GC_LEGS])
     t->n++;
 }
 
-static void start(gc_limiter *l, tracker *t)
+/* A limiter with every leg at rest at MID_M, its tracker, and the command Ld set to Ld_m on every leg. */
+static void start(gc_limiter *l, tracker *t, double Ld[GC_LEGS], double Ld_m)
 {
     double L0[GC_LEGS];
     char err[128];
-    for (int i = 0; i < GC_LEGS; i++)
+    for (int i = 0; i < GC_LEGS; i++) {
         L0[i] = MID_M;
+        Ld[i] = Ld_m;
+    }
     assert_int_equal(gc_limiter_init(l, &LIM, DT_S, L0, err, sizeof err), 0);
     memset(t, 0, sizeof *t);
     memcpy(t->L, L0, sizeof L0);
     t->lo = 1e9;
     t->hi = -1e9;
+}
+
+/* One limiter step towards Ld, the output L tracked; returns the step's limited-leg mask. */
+static unsigned step(gc_limiter *l, tracker *t, const double Ld[GC_LEGS], double L[GC_LEGS])
+{
+    const unsigned lim = gc_limiter_step(l, Ld, L);
+    track(t, L);
+    return lim;
 }
 
 static void assert_within_limits(const tracker *t)
@@ -64,8 +75,8 @@ static void test_transparent_inside_limits(void **state)
     (void)state;
     gc_limiter l;
     tracker t;
-    start(&l, &t);
     double Ld[GC_LEGS], L[GC_LEGS];
+    start(&l, &t, Ld, MID_M);
     for (int k = 1; k < 20000; k++) {
         /* 0.05 m (1 - cos) at 1..2.5 rad/s: at rest at the start, <= 0.13 m/s, <= 0.32 m/s^2 */
         for (int i = 0; i < GC_LEGS; i++)
@@ -82,11 +93,9 @@ static void test_random_targets_respect_limits(void **state)
     (void)state;
     gc_limiter l;
     tracker t;
-    start(&l, &t);
     uint64_t rng = 42;
     double Ld[GC_LEGS], L[GC_LEGS], vd[GC_LEGS] = {0}; /* desired lengths, m, and their rates, m/s */
-    for (int i = 0; i < GC_LEGS; i++)
-        Ld[i] = MID_M;
+    start(&l, &t, Ld, MID_M);
     int limited_steps = 0;
     for (int k = 0; k < 300000; k++) {
         for (int i = 0; i < GC_LEGS; i++) {
@@ -103,8 +112,7 @@ static void test_random_targets_respect_limits(void **state)
                 Ld[i] += vd[i] * DT_S;
             }
         }
-        limited_steps += gc_limiter_step(&l, Ld, L) != 0u;
-        track(&t, L);
+        limited_steps += step(&l, &t, Ld, L) != 0u;
     }
     print_message("random targets: %d of 300000 steps limited; legs [%.7f, %.7f] m, |v| <= %.7f m/s, "
                   "|a| <= %.6f m/s^2\n", limited_steps, t.lo, t.hi, t.worst_v, t.worst_a);
@@ -120,14 +128,10 @@ static void test_brakes_ahead_of_stop(void **state)
     (void)state;
     gc_limiter l;
     tracker t;
-    start(&l, &t);
     double Ld[GC_LEGS], L[GC_LEGS];
-    for (int i = 0; i < GC_LEGS; i++)
-        Ld[i] = 5.0;
-    for (int k = 0; k < 1000; k++) {
-        gc_limiter_step(&l, Ld, L);
-        track(&t, L);
-    }
+    start(&l, &t, Ld, 5.0);
+    for (int k = 0; k < 1000; k++)
+        step(&l, &t, Ld, L);
     assert_within_limits(&t);
     assert_true(t.worst_v > 0.999 * LIM.speed_max_mps);
     assert_true(fabs(L[0] - LIM.leg_max_m) < 2e-6 && L[0] < LIM.leg_max_m);
@@ -141,15 +145,12 @@ static void test_jump_is_time_optimal_without_overshoot(void **state)
     (void)state;
     gc_limiter l;
     tracker t;
-    start(&l, &t);
     double Ld[GC_LEGS], L[GC_LEGS];
-    for (int i = 0; i < GC_LEGS; i++)
-        Ld[i] = MID_M + 0.2;
+    start(&l, &t, Ld, MID_M + 0.2);
     double overshoot = 0.0;
     int arrived = -1;
     for (int k = 0; k < 1000; k++) {
-        unsigned lim = gc_limiter_step(&l, Ld, L);
-        track(&t, L);
+        unsigned lim = step(&l, &t, Ld, L);
         overshoot = fmax(overshoot, L[0] - Ld[0]);
         if (arrived < 0 && lim == 0u)
             arrived = k + 1;
@@ -169,17 +170,16 @@ static void test_saturating_leg_does_not_scale_others(void **state)
     (void)state;
     gc_limiter l;
     tracker t;
-    start(&l, &t);
     double Ld[GC_LEGS], L[GC_LEGS];
+    start(&l, &t, Ld, MID_M);
     for (int k = 1; k < 5000; k++) {
         for (int i = 1; i < GC_LEGS; i++) /* at rest at the start, <= 0.15 m/s, <= 0.3 m/s^2 */
             Ld[i] = MID_M + 0.015 * (1.0 - cos(2.0 * k * DT_S)) * i; /* up to +0.15 m: inside */
         Ld[0] = MID_M - 0.5 * (1.0 - cos(2.0 * k * DT_S)); /* 1 m down: past the stop, 1 m/s: above v_max */
-        const unsigned lim = gc_limiter_step(&l, Ld, L);
+        const unsigned lim = step(&l, &t, Ld, L);
         assert_true((lim & ~1u) == 0u);
         for (int i = 1; i < GC_LEGS; i++)
             assert_true(L[i] == Ld[i]);
-        track(&t, L);
     }
     assert_within_limits(&t);
 }
@@ -191,20 +191,15 @@ static void test_speed_cap(void **state)
     (void)state;
     gc_limiter l;
     tracker t;
-    start(&l, &t);
     double Ld[GC_LEGS], L[GC_LEGS];
-    for (int i = 0; i < GC_LEGS; i++)
-        Ld[i] = 1.73; /* far down: full speed */
-    for (int k = 0; k < 100; k++) {
-        gc_limiter_step(&l, Ld, L);
-        track(&t, L);
-    }
+    start(&l, &t, Ld, 1.73); /* far down: full speed */
+    for (int k = 0; k < 100; k++)
+        step(&l, &t, Ld, L);
     assert_true(fabs(t.v[0]) > 0.59);
     gc_limiter_set_speed_cap(&l, 0.05);
     int settled = -1;
     for (int k = 0; k < 200; k++) {
-        gc_limiter_step(&l, Ld, L);
-        track(&t, L);
+        step(&l, &t, Ld, L);
         if (settled < 0 && fabs(fabs(t.v[0]) - 0.05) < 1e-9)
             settled = k + 1;
     }
@@ -213,10 +208,8 @@ static void test_speed_cap(void **state)
     assert_true(settled >= 34 && settled <= 36);
     assert_true(fabs(t.v[0]) <= 0.05 + 1e-9);
     gc_limiter_set_speed_cap(&l, 0.0); /* removed */
-    for (int k = 0; k < 100; k++) {
-        gc_limiter_step(&l, Ld, L);
-        track(&t, L);
-    }
+    for (int k = 0; k < 100; k++)
+        step(&l, &t, Ld, L);
     assert_within_limits(&t);
 }
 
