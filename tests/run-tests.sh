@@ -36,8 +36,8 @@ NL='
 
 # short NAME: test_jsbsim.sh -> jsbsim, test_can -> can.
 short() {
-    s=${1%.sh}
-    echo "${s#test_}"
+    base=${1%.sh}
+    echo "${base#test_}"
 }
 
 # required NAME: true when NAME (a file name) is a required suite.
@@ -81,11 +81,11 @@ run_one() {
     name=$1; shift
     CMOCKA_MESSAGE_OUTPUT=TAP "$@" >"$log" 2>&1
     rc=$?
-    s=$(grep -cE "$SKIP_RE" "$log")
+    sk=$(grep -cE "$SKIP_RE" "$log")
     p=$(grep -E '^ok([[:blank:]]|$)' "$log" | grep -cvE "$SKIP_RE")
     f=$(grep -E '^not ok([[:blank:]]|$)' "$log" | grep -cvE "$SKIP_RE")
-    if [ "$s" -eq 0 ] && [ "$p" -eq 0 ] && [ "$f" -eq 0 ] && grep -qE "$PLAN0_RE" "$log"; then
-        s=1 # "1..0 # SKIP reason": the whole file skipped
+    if [ "$sk" -eq 0 ] && [ "$p" -eq 0 ] && [ "$f" -eq 0 ] && grep -qE "$PLAN0_RE" "$log"; then
+        sk=1 # "1..0 # SKIP reason": the whole file skipped
     fi
     # Show failures (and a crash's tail) in full, a one-line summary otherwise.
     if [ "$f" -gt 0 ] || [ "$rc" -ne 0 ]; then
@@ -96,24 +96,24 @@ run_one() {
         crashed="$crashed $name(rc=$rc)"
     fi
     reasons=""
-    [ "$s" -gt 0 ] && reasons=$(skip_reasons)
+    [ "$sk" -gt 0 ] && reasons=$(skip_reasons)
     req=""
-    if [ "$s" -gt 0 ] && required "$name"; then
+    if [ "$sk" -gt 0 ] && required "$name"; then
         # A suite that is meant to run skipped: its skips are failures.
-        f=$((f + s))
-        s=0
+        f=$((f + sk))
+        sk=0
         req=" (REQUIRED but skipped: the skips count as failures)"
         reqnotes="$reqnotes  $name is required but skipped:$NL"
         reqnotes="$reqnotes$(printf '%s\n' "$reasons" | sed "s/^/    /")$NL"
     fi
-    printf '%-28s %4d passed, %d failed, %d skipped%s\n' "$name" "$p" "$f" "$s" "$req"
+    printf '%-28s %4d passed, %d failed, %d skipped%s\n' "$name" "$p" "$f" "$sk" "$req"
     if [ -n "$reasons" ]; then
         printf '%s\n' "$reasons" | sed 's/^/    SKIP: /'
         [ -n "$req" ] || skipnotes="$skipnotes$(printf '%s\n' "$reasons" | sed "s|^|  $name: |")$NL"
     fi
     passed=$((passed + p))
     failed=$((failed + f))
-    skipped=$((skipped + s))
+    skipped=$((skipped + sk))
     ran="$ran$(short "$name") $name "
 }
 
@@ -136,9 +136,9 @@ if [ -n "${GC_SUITES+set}" ]; then
 else
     suites=$(ls tests/*/test_*.sh 2>/dev/null)
 fi
-for s in $suites; do
-    [ -e "$s" ] || continue
-    run_one "$(basename "$s")" sh "$s"
+for suite in $suites; do
+    [ -e "$suite" ] || continue
+    run_one "$(basename "$suite")" sh "$suite"
 done
 # A required suite that never ran (not selected, or a misspelt name) cannot pass for one that did.
 for r in $GC_REQUIRE; do
