@@ -1,3 +1,4 @@
+/* gc_conf: reads plugin.conf against the one key table and maps each block's own check back to file:line. */
 #include "core/gc_conf.h"
 
 #include <errno.h>

@@ -1,3 +1,4 @@
+/* gc_handoff: the triple-buffer hand-off between the host frame and the motion thread (C11 atomics). */
 #include "core/gc_handoff.h"
 
 #include <string.h>

@@ -1,3 +1,4 @@
+/* gc_plugin: the plugin instance, one motion step from host input to legs and CAN, in frame or thread mode. */
 #include "core/gc_plugin.h"
 
 #include <math.h>

@@ -1,3 +1,4 @@
+/* gc_rtloop: the fixed-rate motion thread, absolute deadlines on CLOCK_MONOTONIC, SCHED_FIFO when allowed. */
 #include "core/gc_rtloop.h"
 
 #include <errno.h>

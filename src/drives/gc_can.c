@@ -1,3 +1,4 @@
+/* gc_can: classic CAN frames over a non-blocking SocketCAN raw socket, and the transport interface. */
 #include "drives/gc_can.h"
 
 #include <errno.h>

@@ -1,3 +1,4 @@
+/* gc_supervisor: the safety supervisor's states, fault mapping and latching, engage and park ramps. */
 #include "drives/gc_supervisor.h"
 
 #include <math.h>

@@ -1,3 +1,4 @@
+/* gc_aircraft: reads and checks an aircraft data file (mass, geometry, derivatives, flight condition). */
 #include "flight/gc_aircraft.h"
 
 #include <errno.h>

@@ -1,3 +1,4 @@
+/* gc_limiter: holds each leg inside its stroke, speed and acceleration limits, braking ahead of a stop. */
 #include "motion/gc_limiter.h"
 
 #include <math.h>

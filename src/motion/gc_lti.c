@@ -1,3 +1,4 @@
+/* gc_lti: bilinear (Tustin) discretisation, pre-warped at the corner, of filters up to third order. */
 #include "motion/gc_lti.h"
 
 #include <math.h>

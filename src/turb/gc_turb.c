@@ -1,3 +1,4 @@
+/* gc_turb: the plugin's own turbulence, the field made or loaded in the background and probed per step. */
 #include "turb/gc_turb.h"
 
 #include <pthread.h>

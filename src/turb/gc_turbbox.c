@@ -1,3 +1,4 @@
+/* gc_turbbox: generates the frozen von Karman box with FFTW from gc_turbspec's coefficients. */
 #include "turb/gc_turbbox.h"
 
 #include <fftw3.h>

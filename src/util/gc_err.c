@@ -1,3 +1,4 @@
+/* gc_err: formats one-line error messages into a caller's buffer. */
 #include "util/gc_err.h"
 
 #include <stdarg.h>
