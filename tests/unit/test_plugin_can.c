@@ -365,10 +365,20 @@ static void run_fault_case(void **state, const fault_case *fc)
     const uint32_t legs = fc->drive < 0 ? GUSTCUE_FAULT_LEGS_MASK : GUSTCUE_FAULT_LEG(fc->drive);
     if ((f->out.faults & (fc->cause | legs)) != (fc->cause | legs))
         fail_msg("faults 0x%x lack cause 0x%x / legs 0x%x", f->out.faults, fc->cause, legs);
+    /* the farthest leg that parks, from the park pose, when PARKING began */
+    double d_park_m = 0.0;
+    for (int i = 0; i < 6; i++)
+        if (!(fc->drive == i && (fc->kind == F_FAULT_BIT || fc->kind == F_FOLLOWING)))
+            d_park_m = fmax(d_park_m, fabs(f->out.leg_m[i] - PARK_M));
     /* the park: at most the longest ramp (2.134 - 1.75 m at 0.1 m/s = 3.84 s) */
     const double t_end = run_until(f, fc->end_state, 4.5, 0.0);
     if (t_end < 0)
         fail_msg("not in state %u 4.5 s after PARKING: state %u", fc->end_state, f->out.state);
+    /* and at least that leg's distance at the ramp speed: a leg running towards the park pose at v0 > the
+     * cap slows to it at a_max and saves (v0 - cap)^2 / (2 a_max cap) <= 0.5^2 / 1.6 = 0.16 s (v0 <= v_max).
+     * Without the cap the park takes d / 0.6 m/s + ~0.1 s, a fifth of it. */
+    if (!(t_end >= d_park_m / RAMP_MPS - 0.16))
+        fail_msg("parked %.3f m in %.3f s: faster than the ramp's %.3f m/s", d_park_m, t_end, RAMP_MPS);
     /* no fault reset without the host's RESET: a faulted drive is still in fault, never got bit 7 */
     if (fc->kind == F_FAULT_BIT) {
         assert_int_equal(gc_fakedrives_state(&f->fd, fc->drive), GC_402_FAULT);
@@ -641,7 +651,8 @@ static void test_random_faults_never_leave_the_limits(void **state)
     const int32_t max_step = (int32_t)ceil(VMAX_MPS * STEP_S * CPM) + 1; /* counts per SYNC, +1 rounding */
     /* following_error_max_m (0.02 m) plus the three steps between a target and the actual that answers it */
     const int32_t max_lead = (int32_t)(0.02 * CPM) + 3 * max_step;
-    int32_t worst_step = 0;
+    int32_t worst_step = 0, worst_free_step = 0; /* largest SYNC step of any drive; of one not just freed */
+    int freed_at[6] = {-10, -10, -10, -10, -10, -10}; /* the frame a stuck drive was last freed */
     unsigned states_seen = 0, events = 0;
     unsigned steps_in[8] = {0};
     int clear_at[6] = {-1, -1, -1, -1, -1, -1}, kind_of[6] = {0}; /* each drive's fault episode */
@@ -654,8 +665,10 @@ static void test_random_faults_never_leave_the_limits(void **state)
                     gc_fakedrives_resume_heartbeat(&f->fd, i);
                 else if (kind_of[i] == 2)
                     gc_fakedrives_clear_fault(&f->fd, i);
-                else if (kind_of[i] == 3)
+                else if (kind_of[i] == 3) {
+                    freed_at[i] = f->fd.d[i].stuck ? k : freed_at[i];
                     gc_fakedrives_stuck(&f->fd, i, 0);
+                }
                 clear_at[i] = -1;
             }
         const double u = rng_uniform(&rng);
@@ -699,6 +712,13 @@ static void test_random_faults_never_leave_the_limits(void **state)
                     fail_msg("frame %d: drive %d target stepped %d counts (limit %d)", k, i, dtg, max_step);
                 const int32_t d = abs(pos - prev_pos[i]);
                 worst_step = d > worst_step ? d : worst_step;
+                /* only a stuck drive, freed, may jump (to its target, this SYNC or the next); every other
+                 * step of a real drive is within v_max x period, +1 count of rounding */
+                if (k - freed_at[i] > 2) {
+                    worst_free_step = d > worst_free_step ? d : worst_free_step;
+                    if (d > max_step)
+                        fail_msg("frame %d: drive %d moved %d counts in one SYNC (limit %d)", k, i, d, max_step);
+                }
             }
             prev_pos[i] = pos;
             prev_tgt[i] = tgt;
@@ -719,8 +739,10 @@ static void test_random_faults_never_leave_the_limits(void **state)
     assert_true(events > 30);
 
     assert_int_equal(f->fd.unexpected, 0);
-    print_message("# %u fault episodes; largest drive step %d counts in one SYNC (limit %d); legs %.6f .. %.6f m\n",
-                  events, worst_step, max_lead, f->min_leg, f->max_leg);
+    print_message("# %u fault episodes; largest drive step %d counts in one SYNC (limit %d), %d when not just "
+                  "freed (limit %d); legs %.6f .. %.6f m\n",
+                  events, worst_step, max_lead, worst_free_step, max_step, f->min_leg, f->max_leg);
+    assert_true(worst_free_step > max_step / 2); /* the legs did run near v_max somewhere */
 }
 
 /* ---- the motion thread ---- */

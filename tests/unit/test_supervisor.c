@@ -143,11 +143,18 @@ static void test_fault_parks_and_latches(void **state)
     rig_init(&r, 1);
     engage(&r);
     r.in.drive_faults = 1u << 3;
+    r.worst_v = 0.0; /* the park's own peak speed */
     rig_step(&r);
     assert_int_equal(r.out.state, GUSTCUE_STATE_PARKING);
     const double t = run_until(&r, GUSTCUE_STATE_FAULT, 5.0);
-    print_message("fault -> parked in %.3f s\n", t);
+    print_message("fault -> parked in %.3f s, peak leg speed %.4f m/s\n", t, r.worst_v);
+    /* both sides: the chain's legs are at or above neutral (0.02 m/s at most, under the cap), so the park
+     * covers at least NEUTRAL - PARK at no more than the ramp speed (1 ppm: the limiter's margin), and at
+     * most 0.04 m more plus the acceleration phases. A park without the cap runs at 0.6 m/s: 0.33 s. */
+    assert_true(t >= (NEUTRAL_M - PARK_M) / RAMP_MPS);
     assert_true(t < (NEUTRAL_M + 0.04 - PARK_M) / RAMP_MPS + 0.2);
+    assert_true(r.worst_v <= RAMP_MPS * (1.0 + 1e-6));
+    assert_true(r.worst_v >= RAMP_MPS * (1.0 - 1e-5)); /* it did ramp at the cap, not below it */
     assert_int_equal(r.out.latched_faults, 1u << 3);
     assert_false(r.out.enable_drives);
     r.in.reset = 1;
@@ -159,6 +166,29 @@ static void test_fault_parks_and_latches(void **state)
     r.in.reset = 0;
     engage(&r);
     assert_limits(&r);
+}
+
+/* ACTIVE lifts the ramp's speed cap: a 0.1 m step of the chain's legs then runs at the full leg speed
+ * (0.6 m/s, reached after 0.075 s and 22.5 mm at 8 m/s^2, well inside the 0.1 m), 6x the ramp speed. */
+static void test_speed_cap_lifted_when_active(void **state)
+{
+    (void)state;
+    rig r;
+    rig_init(&r, 1);
+    engage(&r);
+    assert_int_equal(r.out.state, GUSTCUE_STATE_ACTIVE);
+    double target[GC_LEGS], L[GC_LEGS], peak_mps = 0.0;
+    for (int i = 0; i < GC_LEGS; i++)
+        target[i] = NEUTRAL_M + 0.1;
+    for (int k = 0; k < 200; k++) { /* rig_step with the step in place of the chain's slow motion */
+        gc_supervisor_step(&r.sup, &r.in, &r.out);
+        assert_true(r.out.run_chain);
+        gc_limiter_set_speed_cap(&r.lim, r.out.speed_cap_mps);
+        gc_limiter_step(&r.lim, target, L);
+        peak_mps = fmax(peak_mps, fabs(r.lim.v_mps[0]));
+    }
+    assert_true(peak_mps >= LIM.speed_max_mps * (1.0 - 1e-5)); /* the limiter keeps 1 ppm below the limit */
+    assert_true(fabs(L[0] - target[0]) <= 1e-9);                /* and it got there */
 }
 
 /* Host silence beyond the watchdog parks (PARKED, not FAULT); shutdown parks too. */
@@ -251,6 +281,7 @@ int main(void)
         cmocka_unit_test(test_without_drives),
         cmocka_unit_test(test_engage),
         cmocka_unit_test(test_fault_parks_and_latches),
+        cmocka_unit_test(test_speed_cap_lifted_when_active),
         cmocka_unit_test(test_watchdog_and_shutdown),
         cmocka_unit_test(test_fault_at_speed_respects_accel),
         cmocka_unit_test(test_idle_leg_does_not_hold_up_the_park),
