@@ -12,7 +12,8 @@
  * The amplitudes keep the tilt below 3.1 mrad, so asin and L_IS are linear to 5e-6 and the tilt rate
  * stays far below its limit. L_IS uses this step's attitude, so the cancellation has no lag (with a
  * one-step lag the surge gain error at low frequency would be dt w_tilt/(2 zeta) = 2e-3). The warping
- * (< 2.6e-4) leaves the errors far inside the required 1 % and 1 deg.
+ * (< 2.6e-4) leaves the errors far inside the required 1 % and 1 deg, and the test holds every channel
+ * to the warping's own bound (4e-4, 0.01 deg), which the lag would exceed.
  */
 #include <stdarg.h>
 #include <stddef.h>
@@ -165,6 +166,16 @@ static void test_channels_frequency_response(void **state)
         print_message("%-16s worst gain error %.2e, worst phase error %.4f deg (12 OMCT frequencies)\n", ch[c].name,
                       worst_g[c], worst_p[c]);
     assert_int_equal(failures, 0);
+    /* The 1 % / 1 deg requirement above cannot see a one-step lag in L_IS (2e-3). The error theory can:
+     * the discretisation's warping is below 2.6e-4 in gain (measured up to 2.4e-4), and its frequency
+     * shift (w dt)^2/12 <= 8.4e-5 moves a phase of slope <= 2 rad per unit ln w by <= 1.7e-4 rad, 0.01 deg
+     * (measured up to 0.0033 deg). So every channel within 4e-4 (1.5x the warping bound, 5x below the
+     * lag) and 0.01 deg. */
+    for (int c = 0; c < n_ch; c++) {
+        if (!(worst_g[c] <= 4e-4 && worst_p[c] <= 0.01))
+            fail_msg("%s: gain error %.2e or phase error %.4f deg beyond the discretisation's 4e-4 / 0.01 deg",
+                     ch[c].name, worst_g[c], worst_p[c]);
+    }
 }
 
 /* Cross-talk: an input on one channel must leave the unrelated outputs at exactly zero (e.g. the
