@@ -7,6 +7,8 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include <math.h>
+#include <string.h>
 #include <time.h>
 
 #include "core/gc_rtloop.h"
@@ -45,6 +47,54 @@ static void test_rate_and_stop(void **state)
     gc_rtloop_stop(&l);                          /* idempotent */
 }
 
+/* A cycle whose work takes 1 ms of the 2 ms period: on absolute deadlines the thread still runs 500
+ * times a second and every cycle's time stamp (its deadline) is exactly one period after the last; a
+ * loop that sleeps a period after its work (a relative deadline) runs every 3 ms or more, 167 times a
+ * second, and no stamp steps by the period (a stamp is then its wake-up time plus a period: equal to
+ * the last plus a period to the ns by chance only). Only a cycle more than a period late moves the
+ * deadlines on, so on a loaded machine some steps are longer (a loaded run here: 218 cycles, 199
+ * exact): at least a quarter must be exact, of at least 100 cycles. */
+typedef struct worker {
+    long n, exact;
+    double prev_t_s;
+} worker;
+
+static void busy_ms(double ms)
+{
+    struct timespec a, b;
+    clock_gettime(CLOCK_MONOTONIC, &a);
+    do
+        clock_gettime(CLOCK_MONOTONIC, &b);
+    while ((double)(b.tv_sec - a.tv_sec) * 1e3 + (double)(b.tv_nsec - a.tv_nsec) * 1e-6 < ms);
+}
+
+static void work(void *user, double t_s)
+{
+    worker *w = user;
+    if (w->n > 0 && fabs(t_s - w->prev_t_s - 0.002) < 1e-9) /* the stamps are whole ns: exact to 1 ns */
+        w->exact++;
+    w->prev_t_s = t_s;
+    w->n++;
+    busy_ms(1.0);
+}
+
+static void test_absolute_deadlines(void **state)
+{
+    (void)state;
+    static worker w; /* written by the loop's thread only; read after the join */
+    memset(&w, 0, sizeof w);
+    gc_rtloop l;
+    char err[128];
+    assert_int_equal(gc_rtloop_start(&l, 500.0, 0, work, &w, err, sizeof err), 0);
+    const struct timespec half = {0, 500000000};
+    nanosleep(&half, NULL);
+    gc_rtloop_stop(&l);
+    print_message("0.5 s at 500 Hz with 1 ms of work a cycle: %ld cycles (250 expected), %ld stamps one period "
+                  "after the last\n", w.n, w.exact);
+    assert_true(w.n >= 100 && w.n <= 260); /* never more than the period allows */
+    assert_true(w.exact >= w.n / 4);
+}
+
 static void test_bad_rate(void **state)
 {
     (void)state;
@@ -58,6 +108,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_rate_and_stop),
+        cmocka_unit_test(test_absolute_deadlines),
         cmocka_unit_test(test_bad_rate),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
