@@ -564,6 +564,7 @@ static void test_plugin_turbulence_background(void **state)
         usleep(200); /* let the generator run: real frames come every 2 ms */
     }
     print_message("field ready after %d pending frames\n", pending);
+    assert_true(pending > 0); /* the field takes ~0.1 s; the first frame comes microseconds after create */
     assert_true(k < 100000);
     assert_int_equal(out.faults & GUSTCUE_FAULT_TURB_FAILED, 0);
     double w_ms = 0.0;
@@ -654,8 +655,8 @@ static const char *conf_full(fixture *f)
 
 /* model = full, T2 = w_G: block 2's a_G (a_aug_I / SCALE 2) equals block 1's pilot-station heave
  * acceleration for w_G alone (the same flight equations, here a separate gc_flight instance stepped
- * the same 2 ms with the same gusts), to 1e-6 m/s^2 (the issue's acceptance), and the primary channel
- * is untouched. */
+ * the same 2 ms with the same gusts), exactly (the issue's acceptance is 1e-6 m/s^2), and the primary
+ * channel is untouched. */
 static void test_full_block2_reproduces_block1(void **state)
 {
     fixture *f = *state;
@@ -683,7 +684,10 @@ static void test_full_block2_reproduces_block1(void **state)
         assert_true(out.S_I1[2] == 0.0);
     }
     print_message("block 2 vs block 1: worst |a_G - a_pilot_z| %.2e m/s^2 (peak %.3f m/s^2)\n", worst, peak);
-    assert_true(worst < 1e-6);
+    /* the same code, tolerances, inputs and steps, and a_aug = 0.5 a_G is exact in binary: equal to the
+     * bit. The issue's 1e-6 acceptance is for a different model; here it would hide a wrong input or a
+     * block 2 one step behind. */
+    assert_true(worst == 0.0);
     assert_true(peak > 0.2); /* the gust did drive it */
     gc_flight_destroy(block1);
     f->api->destroy(p);

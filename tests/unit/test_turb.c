@@ -21,6 +21,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "turb/gc_turb.h"
@@ -205,10 +206,20 @@ static void test_ensemble_statistics(void **state)
      * the part of the spectrum the box cannot hold (the k = 0 cell, beyond the grid's Nyquist), sum P
      * cos(k1 r) over it, so |R_vK(r) - R_box(r)| <= 1 - R_box(0), the variance the box lacks (5.5 %
      * for u, 3.6 % for v), plus the coefficients' own 1e-3. (760 m stands in for the reference's 762 m:
-     * f and g change by less than 1e-3 over 2 m.) */
+     * f and g change by less than 1e-3 over 2 m.) That deficit is bounded here by fixed figures, not
+     * taken from the box (which would let the tolerance grow with the box's own error): at least the
+     * k = 0 cell's share, F_u(0) dk1 / 2 = L dk1 / pi = 3.72 % for u and half of it for v (F_v(0) =
+     * L / pi), at most the measured 5.46 % and 3.61 % (the cell plus the lateral band limit, 1.7 % each)
+     * plus 0.1 %, the coefficients' accuracy. */
+    const double dk1_radpm = 2.0 * M_PI / (AIRCRAFT.n[0] * AIRCRAFT.d_m[0]);
+    const double cell0_u = vk.L_m * dk1_radpm / M_PI, max_deficit[2] = {0.0556, 0.0371};
+    print_message("variance deficit of the box: u %.4f (k = 0 cell %.4f), v %.4f (cell %.4f)\n", 1.0 - e.var[0],
+                  cell0_u, 1.0 - e.var[1], cell0_u / 2.0);
+    assert_true(1.0 - e.var[0] >= cell0_u && 1.0 - e.var[0] <= max_deficit[0]);
+    assert_true(1.0 - e.var[1] >= cell0_u / 2.0 && 1.0 - e.var[1] <= max_deficit[1]);
     for (int l = 0; l < N_LAGS; l++) {
-        assert_true(fabs(F_REF[l] - e.corr[0][l]) <= 1.0 - e.var[0] + 2e-3);
-        assert_true(fabs(G_REF[l] - e.corr[1][l]) <= 1.0 - e.var[1] + 2e-3);
+        assert_true(fabs(F_REF[l] - e.corr[0][l]) <= max_deficit[0] + 2e-3);
+        assert_true(fabs(G_REF[l] - e.corr[1][l]) <= max_deficit[1] + 2e-3);
     }
     assert_int_equal(failures, 0);
 }
@@ -278,12 +289,13 @@ static void test_life_cycle_and_cache(void **state)
     assert_non_null(t);
     double g[6] = {1, 1, 1, 1, 1, 1}, g1[6], g2[6], g3[6], w1, w2, w3;
     const double pos[3] = {0, 0, -6400}, vel[3] = {205.8, 0, 0}, eul[3] = {0, 0, 0};
-    if (gc_turb_state_now(t) == GC_TURB_PENDING) { /* almost surely: generation takes ~0.4 s */
-        gc_turb_gusts(t, pos, vel, eul, g);
-        for (int i = 0; i < 6; i++)
-            assert_true(g[i] == 0.0);
-        assert_string_equal(gc_turb_status(t), "pending");
-    }
+    /* generation takes ~0.4 s (seconds under ASan), this a few microseconds after create returned: it is
+     * pending, and a check that allowed otherwise would pass a create that blocks until the field is there */
+    assert_int_equal(gc_turb_state_now(t), GC_TURB_PENDING);
+    gc_turb_gusts(t, pos, vel, eul, g);
+    for (int i = 0; i < 6; i++)
+        assert_true(g[i] == 0.0);
+    assert_string_equal(gc_turb_status(t), "pending");
     gc_turb_wait(t);
     assert_int_equal(gc_turb_state_now(t), GC_TURB_READY);
     assert_non_null(strstr(gc_turb_status(t), "cached as"));
@@ -321,15 +333,59 @@ static void test_life_cycle_and_cache(void **state)
     assert_int_equal(system(cmd), 0);
 }
 
-/* Destroying while the background thread still generates cancels it promptly. */
+static double mono_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Destroying while the background thread still generates cancels it promptly: the generator polls
+ * the flag after filling the spectrum and before each of the three FFTs, so a destroy right after
+ * create waits for the fill and at most one FFT, never the whole generation (timed here in the
+ * foreground: the same box, seed and threads). */
 static void test_destroy_while_pending(void **state)
 {
     (void)state;
     char err[256];
-    gc_turb_params p = turb_params("", 1);
+    gc_turb_params p = turb_params("", 0);
+    double t0 = mono_s();
     gc_turb *t = gc_turb_create(&p, err, sizeof err);
+    const double full_s = mono_s() - t0;
     assert_non_null(t);
     gc_turb_destroy(t);
+    p.background = 1;
+    double cancel_s = 1e9; /* the better of two: this machine is shared */
+    for (int n = 0; n < 2; n++) {
+        t0 = mono_s();
+        t = gc_turb_create(&p, err, sizeof err);
+        assert_non_null(t);
+        assert_int_equal(gc_turb_state_now(t), GC_TURB_PENDING);
+        gc_turb_destroy(t);
+        cancel_s = fmin(cancel_s, mono_s() - t0);
+    }
+    print_message("generation %.3f s in the foreground; create + destroy while pending %.3f s\n", full_s, cancel_s);
+    assert_true(cancel_s < full_s); /* measured 0.5 - 0.66 of it */
+}
+
+/* The cancellation itself, deterministically: a generation whose flag is already set stops before any
+ * FFT and says so. */
+static void test_generate_cancelled(void **state)
+{
+    (void)state;
+    const gc_box_dims small = {{256, 8, 8}, {5.0, 5.0, 5.0}};
+    gc_vk vk;
+    gc_vk_init(&vk, 1.0, 762.0);
+    gc_turbbox b;
+    char err[256] = "";
+    assert_int_equal(gc_turbbox_alloc(&b, &small, err, sizeof err), 0);
+    atomic_int cancel;
+    atomic_init(&cancel, 1);
+    assert_int_not_equal(gc_turbbox_generate(&b, &vk, 1, 1, &cancel, err, sizeof err), 0);
+    assert_non_null(strstr(err, "cancelled"));
+    atomic_store(&cancel, 0);
+    assert_int_equal(gc_turbbox_generate(&b, &vk, 1, 1, &cancel, err, sizeof err), 0);
+    gc_turbbox_free(&b);
 }
 
 int main(void)
@@ -339,6 +395,7 @@ int main(void)
         cmocka_unit_test(test_deterministic),
         cmocka_unit_test(test_life_cycle_and_cache),
         cmocka_unit_test(test_destroy_while_pending),
+        cmocka_unit_test(test_generate_cancelled),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
