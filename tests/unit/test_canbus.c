@@ -79,6 +79,7 @@ typedef struct bench {
     double legs[6];
     gc_canbus_status st;
     int max_tx;
+    int max_sdo; /* most SDO requests the drives received in one cycle */
 } bench;
 
 static int32_t rpdo_target(const gc_can_frame *f) { return (int32_t)gc_fd_le32(f->data + 2); }
@@ -128,8 +129,11 @@ static void bench_init(bench *b, unsigned retries)
 static void step(bench *b)
 {
     b->now += PERIOD_US;
+    const uint64_t sdo_before = b->fd.sdo_requests;
     assert_int_equal(gc_canbus_cycle(&b->bus, b->now, b->enable, b->legs, &b->st), 0);
     gc_fakedrives_react(&b->fd, b->now);
+    if ((int)(b->fd.sdo_requests - sdo_before) > b->max_sdo)
+        b->max_sdo = (int)(b->fd.sdo_requests - sdo_before);
     const int n_sent = (int)b->fd.last_n;
     assert_true(n_sent <= GC_FAKEDRIVES_LOG);
     assert_int_equal(n_sent, (int)b->st.tx_frames);
@@ -209,8 +213,10 @@ static void test_startup_reaches_operation_enabled(void **state)
     for (int i = 0; i < 6; i++)
         assert_int_equal(gc_fakedrives_state(&b.fd, i), GC_402_OPERATION_ENABLED);
     assert_int_equal(b.st.drive_faults, 0);
-    /* SDO traffic was one request in flight per node: never more than 6 SDO requests in a cycle */
+    /* SDO traffic was one request in flight per node: never more than 6 SDO requests in a cycle, and
+     * the six nodes were configured in parallel (all six in some cycle) */
     assert_true(b.max_tx <= GC_CANBUS_MAX_TX_PER_CYCLE);
+    assert_int_equal(b.max_sdo, 6);
 }
 
 static void test_cycle_frames_and_exact_targets(void **state)

@@ -1094,6 +1094,12 @@ static void test_step_allocates_nothing_and_cost(void **state)
                   "%.2f internal steps and %.2f rhs evaluations per frame; %ld allocations\n", 1e6 * cost[N / 2],
                   1e6 * cost[N * 99 / 100], 1e6 * cost[N - 1], (double)(s1 - s0) / N, (double)(r1 - r0) / N, allocs);
     assert_int_equal(allocs, 0);
+    /* The cost, deterministically: CVODE's work per frame (measured 1.00 step, 1.00 rhs evaluation; an
+     * rtol of 1e-8 costs 5.7 steps, gc_plugin.c), bounded at 1.5 and 2; and in time, the median within
+     * 100 us (measured 4.7 us: 20x for ASan and a loaded machine, and still 5 % of the 2 ms frame). */
+    assert_true((double)(s1 - s0) / N <= 1.5);
+    assert_true((double)(r1 - r0) / N <= 2.0);
+    assert_true(cost[N / 2] < 100e-6);
     free(cost);
     gc_flight_destroy(f);
 }
