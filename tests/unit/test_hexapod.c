@@ -147,6 +147,76 @@ static void test_ik_pure_heave(void **state)
     }
 }
 
+/* Pure yaw psi: the top joints turn by psi in plan view, so leg i spans 40 deg + psi (odd i) or
+ * 40 deg - psi (even i) between its joints, and its length is sqrt(d(psi)^2 + h^2) with d by the law
+ * of cosines: no rotation matrix involved. Same 1e-12 m rounding argument. */
+static void test_ik_pure_yaw_closed_form(void **state)
+{
+    (void)state;
+    gc_hexapod h;
+    const double psi_rad[] = { -0.35, -0.1, 0.05, 0.3 };
+    double leg_m[GC_LEGS];
+    t_large_hexapod(&h);
+    const double rb = T_BASE_RADIUS_M, rt = T_TOP_RADIUS_M, z_m = T_NEUTRAL_HEIGHT_M;
+    for (size_t c = 0; c < sizeof psi_rad / sizeof psi_rad[0]; c++) {
+        const gc_pose p = { { 0, 0, 0 }, { 0, 0, psi_rad[c] } };
+        gc_hexapod_ik(&h, &p, leg_m);
+        for (int i = 0; i < GC_LEGS; i++) {
+            const double span_rad = T_LEG_SPAN_DEG * T_DEG_RAD + (i % 2 ? psi_rad[c] : -psi_rad[c]);
+            const double d2 = rb * rb + rt * rt - 2.0 * rb * rt * cos(span_rad);
+            ASSERT_NEAR(leg_m[i], sqrt(d2 + z_m * z_m), 1e-12);
+        }
+    }
+}
+
+/* 3x3 product C = A B. */
+static void t_mat_mul(const double A[3][3], const double B[3][3], double C[3][3])
+{
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            C[i][j] = A[i][0] * B[0][j] + A[i][1] * B[1][j] + A[i][2] * B[2][j];
+}
+
+/* Random rotated and displaced poses against the definition (gc_hexapod.h) computed here: R as the
+ * product Rz(psi) Ry(theta) Rx(phi) of the three elementary rotations (not gc_rot321's expanded closed
+ * form), leg_i = |(0, 0, -h) + pos + R t_i - b_i| from this file's own joint coordinates. Both sides
+ * are ~20 roundings of ~2 m quantities: 1e-12 m leaves > 100x margin; a transposed R, a swapped angle
+ * or a wrong sign moves legs by mm to cm at +-20 deg. */
+static void test_ik_rotated_vs_definition(void **state)
+{
+    (void)state;
+    gc_hexapod h;
+    double base_m[GC_LEGS][3], top_m[GC_LEGS][3], leg_m[GC_LEGS];
+    t_large_geometry(base_m, top_m);
+    t_large_hexapod(&h);
+    uint64_t seed = 0x5eedULL;
+    double worst_m = 0.0, moved_m = 0.0;
+    for (int c = 0; c < 200; c++) {
+        gc_pose p;
+        t_random_pose(&seed, &p);
+        const double f = p.euler_rad[0], t = p.euler_rad[1], y = p.euler_rad[2];
+        const double Rx[3][3] = { { 1, 0, 0 }, { 0, cos(f), -sin(f) }, { 0, sin(f), cos(f) } };
+        const double Ry[3][3] = { { cos(t), 0, sin(t) }, { 0, 1, 0 }, { -sin(t), 0, cos(t) } };
+        const double Rz[3][3] = { { cos(y), -sin(y), 0 }, { sin(y), cos(y), 0 }, { 0, 0, 1 } };
+        double Ryx[3][3], R[3][3];
+        t_mat_mul(Ry, Rx, Ryx);
+        t_mat_mul(Rz, Ryx, R);
+        gc_hexapod_ik(&h, &p, leg_m);
+        for (int i = 0; i < GC_LEGS; i++) {
+            double v[3];
+            for (int k = 0; k < 3; k++)
+                v[k] = (k == 2 ? -T_NEUTRAL_HEIGHT_M : 0.0) + p.pos_m[k] +
+                       R[k][0] * top_m[i][0] + R[k][1] * top_m[i][1] + R[k][2] * top_m[i][2] - base_m[i][k];
+            const double expect_m = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+            ASSERT_NEAR(leg_m[i], expect_m, 1e-12);
+            worst_m = fmax(worst_m, fabs(leg_m[i] - expect_m));
+            moved_m = fmax(moved_m, fabs(expect_m - leg_m[0]));
+        }
+    }
+    print_message("# ik vs the definition (200 rotated poses): max |error| %.3g m\n", worst_m);
+    assert_true(moved_m > 0.1); /* the poses did move the legs */
+}
+
 /* --- Jacobian --- */
 
 /* Central difference of IK in pose coordinate j with step step (m or rad). */
@@ -484,6 +554,8 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_ik_neutral_closed_form),
         cmocka_unit_test(test_ik_pure_heave),
+        cmocka_unit_test(test_ik_pure_yaw_closed_form),
+        cmocka_unit_test(test_ik_rotated_vs_definition),
         cmocka_unit_test(test_jacobian_vs_finite_differences),
         cmocka_unit_test(test_jacobian_null_legs),
         cmocka_unit_test(test_fk_round_trip),
