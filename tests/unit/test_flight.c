@@ -868,6 +868,58 @@ static void test_alphadot_implicit(void **state)
     gc_flight_destroy(f);
 }
 
+/* The kinematics off the plane, against formulas written out here: at random unit quaternions, body
+ * rates and velocities, qdot = q (x) (0, p, q, r) / 2 (the Hamilton product) and the NED velocity =
+ * R(q) (u, v, w) with R the textbook body-to-NED matrix of a unit quaternion. The level-flight tests
+ * keep p = r = v = 0, where half of these terms vanish. Round-off: products of unit and 0.5 rad/s
+ * terms, ~1e-16, and of 250 m/s velocities, ~1e-13: tolerances 1e-14 and 1e-10. */
+static double kin_uniform(uint64_t *s) /* splitmix64, [0, 1) */
+{
+    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return (double)((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
+}
+
+static void test_kinematics_3d(void **state)
+{
+    (void)state;
+    gc_flight *f = flight_new();
+    const gc_controls c = gc_flight_trim_controls(f);
+    uint64_t seed = 0xf11e5ULL;
+    for (int n = 0; n < 100; n++) {
+        double x[GC_FLIGHT_NX] = {0}, xd[GC_FLIGHT_NX], qn = 0.0;
+        x[0] = 220.0 + 30.0 * kin_uniform(&seed);
+        x[1] = 10.0 * (kin_uniform(&seed) - 0.5);
+        x[2] = 10.0 + 10.0 * kin_uniform(&seed);
+        for (int i = 3; i < 6; i++)
+            x[i] = kin_uniform(&seed) - 0.5; /* p, q, r in [-0.5, 0.5) rad/s */
+        for (int i = 6; i < 10; i++) {
+            x[i] = kin_uniform(&seed) - 0.5;
+            qn += x[i] * x[i];
+        }
+        for (int i = 6; i < 10; i++)
+            x[i] /= sqrt(qn);
+        x[12] = -6400.0;
+        assert_int_equal(gc_flight_derivs(f, x, &c, NULL, xd), 0);
+        const double q0 = x[6], q1 = x[7], q2 = x[8], q3 = x[9], p = x[3], q = x[4], r = x[5];
+        const double qd[4] = {0.5 * (-q1 * p - q2 * q - q3 * r), 0.5 * (q0 * p + q2 * r - q3 * q),
+                              0.5 * (q0 * q - q1 * r + q3 * p), 0.5 * (q0 * r + q1 * q - q2 * p)};
+        for (int i = 0; i < 4; i++)
+            if (!(fabs(xd[6 + i] - qd[i]) < 1e-14))
+                fail_msg("state %d: qdot[%d] %.17g, written out %.17g", n, i, xd[6 + i], qd[i]);
+        const double R[3][3] = {{1 - 2 * (q2 * q2 + q3 * q3), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)},
+                                {2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1 * q1 + q3 * q3), 2 * (q2 * q3 - q0 * q1)},
+                                {2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1 * q1 + q2 * q2)}};
+        for (int i = 0; i < 3; i++) {
+            const double v_ned = R[i][0] * x[0] + R[i][1] * x[1] + R[i][2] * x[2];
+            if (!(fabs(xd[10 + i] - v_ned) < 1e-10))
+                fail_msg("state %d: NED velocity[%d] %.17g, written out %.17g", n, i, xd[10 + i], v_ned);
+        }
+    }
+    gc_flight_destroy(f);
+}
+
 static void test_create_errors(void **state)
 {
     (void)state;
@@ -1176,6 +1228,7 @@ int main(void)
         cmocka_unit_test(test_longitudinal_modes),
         cmocka_unit_test(test_full_jacobian),
         cmocka_unit_test(test_alphadot_implicit),
+        cmocka_unit_test(test_kinematics_3d),
         cmocka_unit_test(test_create_errors),
         cmocka_unit_test(test_gust_step),
         cmocka_unit_test(test_determinism_and_reset),
