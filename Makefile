@@ -1,5 +1,5 @@
 # gustcue build. Honours CC, CFLAGS, CPPFLAGS, LDFLAGS (appended to, never replaced), DESTDIR, PREFIX,
-# SYSCONFDIR, LIBDIR and -j. Targets: all check check-asan bench demo install clean deps.
+# SYSCONFDIR, LIBDIR and -j. Targets: all check check-asan bench demo install clean deps mutants.
 
 CC         ?= cc
 CFLAGS     ?= -O2 -g
@@ -49,7 +49,7 @@ BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 PLUGIN := $(BUILD)/gustcue.so
 HOST   := $(BUILD)/gustcue-host
 
-.PHONY: all check check-asan bench demo install uninstall clean deps check-vcan-smoke check-vcan
+.PHONY: all check check-asan bench demo install uninstall clean deps check-vcan-smoke check-vcan mutants
 all: $(PLUGIN) $(HOST)
 
 # -MMD: each object (and each program below) depends on exactly the headers it includes (build/**/*.d).
@@ -98,6 +98,12 @@ check: $(PLUGIN) $(HOST) $(TEST_BIN)
 
 check-asan:
 	$(MAKE) BUILD=build/asan SAN=1 check
+
+# Every mutant in tests/mutants/ (see its README) must be killed by the unit tests it names; they are
+# built in a scratch copy under $(BUILD)/mutants. MUTANTS= picks some.
+MUTANTS ?= $(sort $(wildcard tests/mutants/*.mut))
+mutants:
+	@BUILD=$(BUILD) PYTHON=$(PYTHON) MAKE="$(MAKE)" sh tests/mutants/run.sh $(MUTANTS)
 
 # vcan smoke test: natively when this kernel can create a vcan interface, else inside a QEMU VM with
 # Debian's kernel (tests/integration/vm/run-in-vm.sh; first run downloads ~70 MB, see there).

@@ -529,8 +529,9 @@ static void test_interp_spectral_loss(void **state)
         const double meas = sum_uv / steps, meas_u = sum_u / steps / 0.5, an = power_transfer(k * d);
         print_message("  %7.4f  %6.4f   %.5f   %.5f   (%.5f)\n", k, k * d, an, meas, meas_u);
         /* 37,000 samples over ~3,000 cells at a step of 0.0823 cells: the visited offsets are uniform to
-         * ~1e-4, and |H|^2 varies by < 1 over a cell, so measured and analytic agree to ~1e-4. */
-        assert_true(fabs(meas - an) < 2e-3);
+         * ~1e-4, and |H|^2 varies by < 1 over a cell, so measured and analytic agree to ~1e-4 (measured
+         * <= 1e-5): 5e-4, not the 2e-3 this once allowed, 20x what the argument predicts. */
+        assert_true(fabs(meas - an) < 5e-4);
         assert_true(meas < prev + 1e-6); /* monotone loss with k */
         prev = meas;
         if (modes[q] == 81)

@@ -28,6 +28,7 @@
 #include "gc_testutil.h"
 #include "motion/gc_washout.h"
 #include "gustcue/gustcue.h"
+#include "util/gc_math.h"
 
 #define DT_S (1.0 / 500.0)
 #define G GUSTCUE_G_MPS2
@@ -334,6 +335,34 @@ static void test_augment_sign_and_step(void **state)
     assert_true(aaug[2] > 0.0);
 }
 
+/* The rotational channel's Euler-rate transform (gc_euler_rates, at the previous attitude) against its
+ * inverse written out here: body rates from Euler rates, p = phidot - psidot sin(theta), q = thetadot
+ * cos(phi) + psidot sin(phi) cos(theta), r = -thetadot sin(phi) + psidot cos(phi) cos(theta). The
+ * frequency responses excite one axis at a time from a level cabin, where sin(phi) ~ 0 hides a wrong
+ * cross term. Random attitudes within +-60 deg, rates within +-1 rad/s: round-off ~1e-15 (tan and
+ * 1/cos at 60 deg are 1.7 and 2), tolerance 1e-13. */
+static void test_euler_rates_inverse(void **state)
+{
+    (void)state;
+    uint64_t seed = 0xe1e1ULL;
+    for (int n = 0; n < 1000; n++) {
+        double e[3], ed[3], w[3], got[3];
+        for (int i = 0; i < 3; i++) {
+            e[i] = (test_uniform(&seed) - 0.5) * (120.0 * M_PI / 180.0);
+            ed[i] = 2.0 * test_uniform(&seed) - 1.0;
+        }
+        const double sf = sin(e[0]), cf = cos(e[0]), st = sin(e[1]), ct = cos(e[1]);
+        w[0] = ed[0] - ed[2] * st;
+        w[1] = ed[1] * cf + ed[2] * sf * ct;
+        w[2] = -ed[1] * sf + ed[2] * cf * ct;
+        gc_euler_rates(e, w, got);
+        for (int i = 0; i < 3; i++)
+            if (!(fabs(got[i] - ed[i]) < 1e-13))
+                fail_msg("attitude (%g, %g, %g) rad: Euler rate %d %.17g, expected %.17g", e[0], e[1], e[2], i,
+                         got[i], ed[i]);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -343,6 +372,7 @@ int main(void)
         cmocka_unit_test(test_heave_step_closed_form),
         cmocka_unit_test(test_roll_step_closed_form),
         cmocka_unit_test(test_tilt_rate_limit),
+        cmocka_unit_test(test_euler_rates_inverse),
         cmocka_unit_test(test_augment_disabled_is_zero),
         cmocka_unit_test(test_augment_sign_and_step),
     };
