@@ -355,8 +355,8 @@ static void test_destroy_while_pending(void **state)
     assert_non_null(t);
     gc_turb_destroy(t);
     p.background = 1;
-    double cancel_s = 1e9; /* the better of two: this machine is shared */
-    for (int n = 0; n < 2; n++) {
+    double cancel_s = 1e9; /* the best of three: this machine is shared */
+    for (int n = 0; n < 3; n++) {
         t0 = mono_s();
         t = gc_turb_create(&p, err, sizeof err);
         assert_non_null(t);
@@ -365,7 +365,7 @@ static void test_destroy_while_pending(void **state)
         cancel_s = fmin(cancel_s, mono_s() - t0);
     }
     print_message("generation %.3f s in the foreground; create + destroy while pending %.3f s\n", full_s, cancel_s);
-    assert_true(cancel_s < full_s); /* measured 0.5 - 0.66 of it */
+    assert_true(cancel_s < full_s); /* measured 0.5 - 0.8 of it (the fill is most of the work) */
 }
 
 /* The cancellation itself, deterministically: a generation whose flag is already set stops before any
