@@ -246,7 +246,9 @@ static void test_spectra_1d(void **state)
     }
     print_message("1-D spectra vs 2 * double integral of Phi_ii, k1 = 1e-5..1 rad/m: worst rel. error %.2e\n",
                   worst);
-    assert_true(worst < 1e-5);
+    /* the REFERENCE's 1e-5 would pass the rounded constant pair (5e-6, gc_vk.c); the exponentially
+     * convergent quadrature predicts round-off, measured 3e-14: 1e-12 */
+    assert_true(worst < 1e-12);
 }
 
 /* ---------------------------------------------------------------- low-mode quadrature */
