@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-2.0-or-later
 # gustcue build. Honours CC, CFLAGS, CPPFLAGS, LDFLAGS (appended to, never replaced), DESTDIR, PREFIX,
 # SYSCONFDIR, LIBDIR and -j. Targets: all check check-asan bench demo install clean deps mutants.
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /*
  * bench_can - the cost of the CAN master with six drives running and tracking, with and without faults
  * arriving: part 1 times one gc_canbus_cycle, part 2 the whole host frame with [can] enabled = true.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /*
  * bench_frame - how long one gustcue frame() call takes, and proof that it does not allocate.
  *

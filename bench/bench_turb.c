@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* Turbulence box generation and probing: wall time and peak RSS for the issue's two grids (each in a
  * forked child, so one grid's peak does not hide the other's), the pure-FFT floor (three in-place
  * complex-to-real transforms of the same box) for the ratio, and ns per fly-through probe.

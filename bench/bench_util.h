@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /*
  * bench_util.h - what the benchmarks share: sample statistics (median and percentiles), the CPU's name,
  * monotonic timing, and (opt-in) counting of heap calls with an interposed allocator.

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-2.0-or-later
 """Times two peer turbulence-box generators from PyPI, hipersim and mannrs, on the grids that
 gustcue generates, so `make bench` can show our generator side by side with them.
 

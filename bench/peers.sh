@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-2.0-or-later
 # Times the peer turbulence-box generators hipersim and mannrs (PyPI) with bench/peers.py.
 # Makes, once, a venv in ${BUILD:-build}/bench-venv with ${PYTHON:-python3} -m venv, pip-installs
 # numpy, hipersim and mannrs into it (a failed install is reported and skipped), then runs

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gustcue-host: a small driver host for the gustcue plugin.
  *
  *   gustcue-host --plugin build/gustcue.so --conf FILE --rate HZ --duration S --input SPEC

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gustcue-host internals: the driver host that dlopen()s gustcue.so and flies it through a scripted or
  * replayed input, or through its own block-1 flight model. Split into host_input.c (the --input SPEC:
  * terms, host turbulence, replay reader), host_model.c (--aircraft: the block-1 flight equations and

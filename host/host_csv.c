@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* The run CSV: column names (shared by the writer and the replay reader, so a run replays exactly)
  * and the writer. */
 #include "host.h"

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* The --input SPEC: level flight plus scripted terms, the host's own Dryden turbulence and the replay
  * reader. Everything is parsed and loaded before the run; host_input_frame() allocates nothing. */
 #include "util/gc_err.h"

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* --aircraft: the host's own block 1 (the paper's Fig. 4), the nonlinear flight equations of
  * src/gc_flight.c trimmed at the aircraft file's condition, and the --scenario inputs that fly it.
  * Everything is allocated at create; host_model_frame() allocates nothing. */

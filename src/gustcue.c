@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* The one exported symbol: the host ABI table (include/gustcue/gustcue.h). */
 #include "gustcue/gustcue.h"
 

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-2.0-or-later
 # can-venv.sh: makes (once) the venv $BUILD/can-venv with python-can and canopen from PyPI, for the CAN
 # tool tests (tests/python/test_can_tools.sh) and the vcan integration tests (tests/integration/test_vcan.sh),
 # and installs the tools' package into it (pip install ./tools: gustcue_tools and its console scripts

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /*
  * gc_alloc.h - the one heap-call counter of the tests and the benchmarks: an interposed allocator that
  * counts malloc, calloc, realloc, reallocarray, free and the aligned variants while counting is on, so

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_canframes: building a CAN frame and asserting its exact bytes, for the CANopen unit tests (after cmocka.h). */
 #ifndef GC_CANFRAMES_H
 #define GC_CANFRAMES_H

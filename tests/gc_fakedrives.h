@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_fakedrives: six emulated CiA 402 CSP servo drives on the in-memory CAN fake (header-only, tests
  * and benchmarks only).
  *

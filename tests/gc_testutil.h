@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* Test helpers: ASSERT_NEAR, sinusoid fitting, continuous transfer functions and a deterministic PRNG
  * (header-only, tests only; the heap-call counter is in gc_alloc.h, which defines malloc). */
 #ifndef GC_TESTUTIL_H

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-2.0-or-later
 # make-venv.sh DIR "MODULE..." "PINNED SPEC..." "UNPINNED SPEC..." [PKGDIR]: makes (once) the venv DIR with
 # the packages a test suite needs from PyPI, for tests/can-venv.sh (python-can, canopen, and the tools'
 # package) and tests/integration/test_jsbsim.sh (jsbsim).

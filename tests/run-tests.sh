@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-2.0-or-later
 # Runs every test program given on the command line (cmocka binaries, with TAP output) and every
 # tests/*/test_*.sh script (which print TAP "ok N - name" / "not ok N - name" lines), then prints one
 # closing line, alone and last: "N passed, N failed, N skipped". Exits non-zero when anything failed, a

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-2.0-or-later
 # tap.sh: the TAP helpers of the shell suites (tests/*/test_*.sh), sourced: . "$(dirname "$0")/../tap.sh"
 # Prints "ok N - name" / "not ok N - name" lines numbered from 1, a skip as "ok N - # SKIP reason" (which
 # tests/run-tests.sh counts as skipped, not passed), and the plan "1..N" last (finish). POSIX sh.

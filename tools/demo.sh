@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-2.0-or-later
 # The newcomer's demo flight (make demo): the paper's test flight. The B-747 (block 1, the driver
 # host's flight model) flies 60 s controls-fixed at 400 KTAS / 21,000 ft through the plugin's own
 # frozen von Karman turbulence (light, sigma 1.05 m/s), twice at 500 Hz: once with the motion

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /*
  * gustcue - turbulence motion augmentation for hexapod flight-simulator motion bases.
  *

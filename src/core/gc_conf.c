@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_conf: reads plugin.conf against the one key table and maps each block's own check back to file:line. */
 #include "core/gc_conf.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_conf: plugin.conf (INI, parsed with libinih) into a checked configuration.
  * Every key, its unit, range and default is documented in the shipped plugin.conf. Errors are one line:
  *   "FILE:LINE: [section] key: what is wrong"  (LINE omitted for a missing key).

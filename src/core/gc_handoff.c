@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_handoff: the triple-buffer hand-off between the host frame and the motion thread (C11 atomics). */
 #include "core/gc_handoff.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_handoff: a lock-free single-producer / single-consumer "latest value" hand-off (a triple
  * buffer) between the host frame and the motion thread. The producer never waits and never
  * overwrites the slot the consumer reads; the consumer always gets the newest complete value. Three

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_plugin: the plugin instance, one motion step from host input to legs and CAN, in frame or thread mode. */
 #include "core/gc_plugin.h"
 

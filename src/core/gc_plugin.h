@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_plugin: one plugin instance, the motion chain behind the host ABI (include/gustcue/gustcue.h).
  * gustcue.c exports these as the gustcue_api table. */
 #ifndef GC_PLUGIN_H

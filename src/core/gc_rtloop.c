@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_rtloop: the fixed-rate motion thread, absolute deadlines on CLOCK_MONOTONIC, SCHED_FIFO when allowed. */
 #include "core/gc_rtloop.h"
 

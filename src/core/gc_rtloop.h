@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_rtloop: a fixed-rate thread for the motion loop: clock_nanosleep on CLOCK_MONOTONIC absolute
  * deadlines (no drift), SCHED_FIFO when permitted (otherwise the default policy, reported: the
  * library prints nothing), a late cycle is run at once and counted (no catch-up burst: the deadlines

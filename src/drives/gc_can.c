@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_can: classic CAN frames over a non-blocking SocketCAN raw socket, and the transport interface. */
 #include "drives/gc_can.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_can: classic CAN frames and a small non-blocking transport for the 500 Hz motion thread.
  *
  * A transport is a struct of function pointers plus the implementation's context and counters. Two

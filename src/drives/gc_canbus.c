@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_canbus: the per-cycle CAN driver of six CSP drives (see gc_canbus.h). */
 #include "drives/gc_canbus.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_canbus: the per-cycle CAN driver of the six CSP drives, called once per 500 Hz motion step.
  *
  * One call of gc_canbus_cycle does, in this order and with bounded work:

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_canbus_params: the parameters of the CAN bus block (gc_canbus) and the one check of them, apart from
  * the bus's state so that a configuration loader can hold and check them without the CANopen stack.
  * Each rule on these fields exists here only: gc_canbus_init applies it, gc_conf maps its field back to

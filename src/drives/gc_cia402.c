@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_cia402: the CiA 402 device-control state machine seen from the master, and leg-length scaling. */
 #include "drives/gc_cia402.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_cia402: the CiA 402 device-control state machine as the master sees it, and the leg-length <->
  * position-count conversion for cyclic synchronous position (CSP).
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_coframe: the CANopen frames, the heartbeat consumer, the cycle's frames and the bus load (see gc_coframe.h). */
 #include "drives/gc_coframe.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_coframe: the CANopen frames (NMT, SYNC, PDO, EMCY, heartbeat), the heartbeat consumer and the bus load.
  *
  * Frames (REFERENCE 7; node id 1..127, all multi-byte fields little-endian):

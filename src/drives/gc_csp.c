@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_csp: the CSP start-up sequence of one drive as SDO requests (see gc_csp.h). */
 #include "drives/gc_csp.h"
 

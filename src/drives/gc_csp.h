@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_csp: the SDO start-up sequence that puts one CiA 402 drive into cyclic synchronous position (CSP). */
 #ifndef GC_CSP_H
 #define GC_CSP_H

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_sdo: the expedited SDO client, request queues and response checks (see gc_sdo.h). */
 #include "drives/gc_sdo.h"
 

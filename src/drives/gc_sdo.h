@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_sdo: the expedited SDO client of the CANopen master (non-blocking, one request in flight per node).
  *
  * Each node has a queue of requests, worked through one at a time (one SDO channel per node); nodes

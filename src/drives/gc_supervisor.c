@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_supervisor: the safety supervisor's states, fault mapping and latching, engage and park ramps. */
 #include "drives/gc_supervisor.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_supervisor: the safety supervisor of the motion base (states as enum gustcue_state).
  *
  * Without drives ([can] enabled = false) the platform is ACTIVE from the start at neutral (HOLD while

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_aircraft: reads and checks an aircraft data file (mass, geometry, derivatives, flight condition). */
 #include "flight/gc_aircraft.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_aircraft: aircraft data for the flight equations, one INI file per aircraft and flight condition
  * (data/b747-cruise.ini ships the B-747 at 400 KTAS / 21,000 ft, clean, from Roskam's Airplane J).
  * All values SI, body axes x forward, y right, z down; aerodynamic derivatives non-dimensional, per

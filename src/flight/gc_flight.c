@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_flight: 6-DOF rigid-body flight equations, linear-derivative aerodynamics, CVODE (SUNDIALS 6).
  *
  * Equations (body axes F_B, x forward, y right, z down; quaternion q body -> NED):

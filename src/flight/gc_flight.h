@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_flight: nonlinear 6-DOF rigid-body flight equations with a linear-derivative aerodynamic model,
  * integrated with SUNDIALS CVODE (SUNContext API, SUNDIALS 6). One module serves the driver host's
  * block 1 and the plugin's full-order block 2.

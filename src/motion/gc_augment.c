@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_augment: the augmentation channel, block 2's TF or a_G through SCALE 2 and HP FILT 2 to S_I2. */
 #include "motion/gc_augment.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_augment: the motion-augmentation channel of the paper (Fig. 4 block 2 and Fig. 5 lower path),
  * heave only, reduced-order flight equations:
  *   a_G    = TF(s) w_G,  TF(s) = K / (s + a)^2      (gust w_G in F_B, downdraft > 0, m/s; a_G m/s^2)

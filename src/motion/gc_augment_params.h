@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_augment_params: the parameters of the augmentation channel (gc_augment) and their one check, apart
  * from its filters' state so that a configuration loader can hold and check them without the filter code. */
 #ifndef GC_AUGMENT_PARAMS_H

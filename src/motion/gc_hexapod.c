@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_hexapod: Stewart-platform (6-6 hexapod) inverse kinematics, analytic Jacobian and Newton-Raphson
  * forward kinematics. See gc_hexapod.h for frames and conventions. No allocation, no state. */
 #include "motion/gc_hexapod.h"

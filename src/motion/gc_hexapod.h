@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_hexapod: Stewart-platform (6-6 hexapod) leg kinematics from explicit joint coordinates.
  *
  * Frames: the base frame is NED-like (x forward, y right, z down), fixed to the floor. The platform

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_limiter: holds each leg inside its stroke, speed and acceleration limits, braking ahead of a stop. */
 #include "motion/gc_limiter.h"
 

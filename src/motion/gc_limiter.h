@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_limiter: actuator-space limits for the six legs, each leg on its own.
  *
  * Each leg follows its desired length Ld exactly when it can. Otherwise its velocity for the step is the

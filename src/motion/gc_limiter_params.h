@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_limiter_params: the leg limits of the limiter block (gc_limiter) and their one check, apart from the
  * limiter's leg state so that a configuration loader can hold and check them without the limiter. */
 #ifndef GC_LIMITER_PARAMS_H

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_lti: bilinear (Tustin) discretisation, pre-warped at the corner, of filters up to third order. */
 #include "motion/gc_lti.h"
 

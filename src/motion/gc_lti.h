@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_lti: single-input linear filters of order <= 3, discretised by the bilinear (Tustin) transform
  * with pre-warping, in their physical state coordinates.
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_washout: the CW2 classical washout's translational, tilt and rotational channels (S_I1, beta_S). */
 #include "motion/gc_washout.h"
 

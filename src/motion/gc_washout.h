@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_washout: CW2 classical washout, six degrees of freedom (Reid & Nahon, UTIAS), the primary
  * channel of the paper's Fig. 5. Axes: see include/gustcue/gustcue.h.
  *

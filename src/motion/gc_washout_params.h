@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_washout_params: the parameters of the washout block (gc_washout), the filter parameters it shares
  * with the augmentation channel, and their one check, apart from the filters' state so that a
  * configuration loader can hold and check them without the filter code. */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_flythrough: gusts and gust gradients from the frozen box (see gc_flythrough.h).
  *
  * Interpolation: Catmull-Rom (Keys' cubic convolution, a = -1/2) along each axis, as a tensor product

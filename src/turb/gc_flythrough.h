@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_flythrough: the aircraft flying through the frozen field: gusts at the c.g. and gust gradients.
  *
  * Box frame: origin at the aircraft's c.g. position when it entered the field (the first frame, or a

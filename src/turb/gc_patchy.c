@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_patchy: the slow modulation sigma(xi) of patchy turbulence (see gc_patchy.h).
  *
  * Each g_i: white Gaussian noise of n samples (splitmix64 + Box-Muller), r2c, times the amplitude

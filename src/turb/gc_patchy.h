@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_patchy: patchy (non-Gaussian) turbulence by slow modulation, w = sigma(xi) z (the paper's eq. 6).
  *
  * sigma(xi) is a frozen, periodic 1-D field along the box x axis (the direction of flight), so the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_turb: the plugin's own turbulence, the field made or loaded in the background and probed per step. */
 #include "turb/gc_turb.h"
 

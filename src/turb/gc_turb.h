@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_turb: the plugin's own turbulence (the paper's "Turbulence Model"): a frozen von Karman box,
  * patchy modulation and the fly-through, generated (or loaded from the disk cache) off the real-time
  * path, and probed each motion step.

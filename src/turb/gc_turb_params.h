@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_turb_params: the parameters of the plugin's own turbulence (gc_turb), apart from the field and its
  * generator so that a configuration loader can hold them without the turbulence code. */
 #ifndef GC_TURB_PARAMS_H

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_turbbox: generates the frozen von Karman box with FFTW from gc_turbspec's coefficients. */
 #include "turb/gc_turbbox.h"
 

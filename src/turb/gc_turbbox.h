@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_turbbox: a frozen 3-D turbulence field on a periodic box, generated with FFTW (single precision,
  * planned once) from the coefficients of gc_turbspec.
  *

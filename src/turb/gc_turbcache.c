@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_turbcache: the turbulence box on disk (see gc_turbcache.h).
  *
  * Key serialisation (64 bytes, little-endian, fixed width; used for both the file name hash and the

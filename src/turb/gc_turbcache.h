@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_turbcache: a generated box on disk, so a simulator computer does not regenerate it at every start.
  *
  * File: a fixed header (magic "GCTURB01", format version, byte order mark, the key below, the data

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_turbspec: Fourier coefficients of the frozen von Karman box (see gc_turbspec.h).
  *
  * Point-sampled modes: C = sqrt(dk^3) G(k), G the explicit factor of gc_vk_factor (inlined here with

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_turbspec: the Fourier coefficients of a frozen von Karman field on a periodic box (Mann's FFT
  * method), u(x) = sum over k of exp(i k.x) C(k) n(k), n complex unit Gaussian, Hermitian in k.
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_vk: the von Karman isotropic turbulence model (REFERENCE section 2).
  *
  * Constants to full double precision (the REFERENCE rounds them to 6 figures):

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_vk: the von Karman isotropic turbulence model (REFERENCE section 2), analytic forms.
  *
  * L is the longitudinal integral scale (L = integral of f(r) dr), a = 1.33898 L.

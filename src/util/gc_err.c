@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_err: formats one-line error messages into a caller's buffer. */
 #include "util/gc_err.h"
 

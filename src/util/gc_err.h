@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_err: one-line error messages into a caller's buffer. */
 #ifndef GC_ERR_H
 #define GC_ERR_H

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_ini: the line reader of both INI loaders (see gc_ini.h). */
 #include "util/gc_ini.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_ini: the line reader both INI loaders (gc_conf, gc_aircraft) give libinih's ini_parse_stream. It
  * counts lines and checks what inih cannot report itself: a line longer than inih's buffer, indented
  * content (inih reads it as a continuation), and [section] headers (inih does not tell its handler about

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_math: small dense linear algebra and the attitude matrices of REFERENCE section 1. */
 #include "util/gc_math.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_math: small dense linear algebra and attitude helpers (no allocation, no state).
  * Conventions: Euler angles e = (phi, theta, psi), rad, 3-2-1; L_IB = Rz(psi) Ry(theta) Rx(phi). */
 #ifndef GC_MATH_H

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-2.0-or-later
 """Independent block-1 reference: JSBSim's B747 response to a vertical gust step at the pilot station.
 
 Runs inside a venv that has the PyPI package `jsbsim` (1.3.3 tested; it ships the B747 model). Sets up

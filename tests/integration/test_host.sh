@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-2.0-or-later
 # gustcue-host end-to-end checks against the real plugin (TAP: "ok N - name" / "not ok N - name").
 # Run from the top of the source tree by tests/run-tests.sh; environment: BUILD (default build),
 # GUSTCUE_CONF (default plugin.conf). Exits non-zero when any check failed. POSIX sh and awk only.

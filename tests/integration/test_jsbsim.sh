@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-2.0-or-later
 # Block 1 against an independent model: JSBSim's B747 (PyPI jsbsim) at 400 KTAS / 21,000 ft, a 1 m/s
 # updraft step, pilot-station heave acceleration (TAP: "ok N - name" / "not ok N - name").
 # Run from the top of the source tree by tests/run-tests.sh; environment: BUILD (default build),

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-2.0-or-later
 # The vcan integration tests (issue 5): the plugin, flown by gustcue-host with [can] enabled on a
 # virtual CAN interface, against six emulated CiA 402 CSP drives (tools/gustcue-drives), the bus
 # recorded with candump and checked by tools/gustcue-canlog verify, tools/gustcue-canopen-check replay and

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-2.0-or-later
 # Mutation check: every tests/mutants/*.mut (format in tests/mutants/README) is applied, one at a time,
 # to a scratch copy of the tree under $BUILD/mutants/tree; the unit tests it names are built there
 # (incrementally: the copy and its build/ are kept between mutants and runs) and run. A mutant is KILLED

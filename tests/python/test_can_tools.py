@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-2.0-or-later
 """Tests of the CAN tools of the package gustcue_tools (tools/gustcue_tools: drives, canlog, canopen_check) on
 python-can's in-process 'virtual' interface (no vcan needed). Run by tests/python/test_can_tools.sh with the
 python of the venv that tests/can-venv.sh makes, where the package is installed (pip install ./tools): the

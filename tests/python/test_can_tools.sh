@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-2.0-or-later
 # The CAN tools of the package gustcue_tools without vcan: gustcue-drives (six emulated CiA 402 CSP
 # drives), gustcue-canlog (record / replay / verify) and gustcue-canopen-check (the independent check
 # with the `canopen` package), all on python-can's in-process 'virtual' interface (TAP: "ok N - name"

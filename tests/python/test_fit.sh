@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-2.0-or-later
 # TAP tests of tools/gustcue-fit (the describing-function fit): runs tests/python/test_gustcue_fit.py with
 # $PYTHON (default python3, as the other suites) and passes its TAP lines on. The script needs numpy and
 # scipy: when $PYTHON lacks them (a pyenv or venv python first on PATH often does), Debian's

@@ -1,4 +1,5 @@
 #!/usr/bin/python3
+# SPDX-License-Identifier: GPL-2.0-or-later
 """Tests of tools/gustcue-fit, printed as TAP ("ok N - name" / "not ok N - name"); exit 1 if any failed.
 Run by tests/python/test_fit.sh with /usr/bin/python3 (Debian's numpy/scipy/matplotlib). Environment: BUILD
 (where gustcue-host and gustcue.so are, default build), GUSTCUE_FIT_TEST_CONF (the plugin.conf the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* tests/gc_alloc.h, the heap-call counter behind every "allocates nothing" test and the benchmarks'
  * frame checks: the positive control. A counter that never counts would pass all of those, so each
  * kind of heap call made between counting_start and counting_stop must be counted, exactly, calls from

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_can: the transport wrapper's counting, the in-memory fake (rings, overflow, programmable errors)
  * and the SocketCAN open failing cleanly where the kernel has no AF_CAN (or the interface is missing). */
 #include <stdarg.h>

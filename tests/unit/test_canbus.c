@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_canbus: the per-cycle driver of six CSP drives against six emulated CiA 402 drives on the fake
  * transport (tests/gc_fakedrives.h: NMT, expedited SDO with the start-up objects, boot-up and heartbeats,
  * RPDO applied at SYNC, TPDO1 on SYNC, the CiA 402 state machine): start-up to Operation enabled, exact cyclic frames and

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_cia402: statusword decoding (every mask/value of REFERENCE 7), the controlword sequences against an
  * emulated CiA 402 drive (enable, fault reset with its rising edge, quick stop, disable), and the
  * leg-length <-> counts conversion with saturation. */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_coframe: exact bytes of every encoded frame, decoding of TPDO1 / EMCY / heartbeat, the heartbeat
  * consumer, the cycle's frames (SYNC first) and the bus-load figures of REFERENCE 7. */
 #include <stdarg.h>

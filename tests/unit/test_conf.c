@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* Unit tests for gc_conf: the shipped plugin.conf loads with the values it states, a file with only the
  * required [platform] section gets the documented defaults, and every kind of error stops the load with
  * a one-line message "FILE:LINE: [section] key: reason" (LINE omitted for a missing required key) that

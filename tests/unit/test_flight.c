@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_aircraft and gc_flight: the B-747 data file and its loader, ISA density, trim, controls-fixed
  * level flight, the longitudinal modes from a numerical linearisation, the pilot-station response to
  * a vertical gust step, determinism and reset, linearity of the block-2 response, and the real-time

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_flythrough: the sign convention of the gust gradients, the box frame, Catmull-Rom interpolation
  * (exactness, continuity, periodic wrap, spectral loss) and the real-time properties of the gusts call.
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_handoff: the latest value, never a torn one, under a producer and a consumer on two threads. */
 #include <stdarg.h>
 #include <stddef.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* Unit tests for gc_hexapod: inverse kinematics against closed forms, the analytic Jacobian against
  * finite differences, and the Newton-Raphson forward kinematics (round trip, warm start, failures).
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_limiter: the actuator-space limits hold strictly, and the limiter is transparent when it can be.
  * Limits as in plugin.conf: stroke [1.727, 2.134] m, 0.6 m/s, 8 m/s^2, 500 Hz. Speeds and accelerations
  * are measured as finite differences of the commanded lengths, exactly as a drive would see them. */

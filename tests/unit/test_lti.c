@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_lti: the discrete filter blocks against their continuous transfer functions.
  *
  * Method: drive the running filter with a unit sinusoid, let the transient die (60 s: the slowest pole

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_patchy: the slow modulation sigma(xi) of patchy turbulence.
  *
  * Deterministic checks (mean square, determinism, interpolation, validation) and statistical ones

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* The plugin behind its ABI: loaded with dlopen from $BUILD/gustcue.so exactly as a host loads it,
  * plus the internal gc_plugin entry points (the same code, linked statically) where a test needs to
  * see every motion step. */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* The plugin with [can] enabled = true against six emulated CiA 402 CSP drives (tests/gc_fakedrives.h)
  * on the in-memory CAN fake, through gc_plugin_create_hooked: start-up, engage, every fault path ending
  * in a park within its time with the legs inside their limits, recovery, pause, the host watchdog,

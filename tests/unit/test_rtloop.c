@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_rtloop: the thread runs at its rate on absolute deadlines and stops promptly. Timing on a shared
  * 2-core VM is noisy, so the assertions are on counts with a wide margin, and the jitter is reported
  * (the timing figures that matter come from a native run, not a test). */

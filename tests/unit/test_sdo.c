@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_sdo and gc_csp: the exact bytes of the SDO request frames, the expedited SDO client against scripted
  * fake drives (ack, upload, abort, timeout, mismatch, drops) and the CSP start-up sequence of six nodes. */
 #include <stdarg.h>

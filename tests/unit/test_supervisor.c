@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_supervisor with the real actuator limiter in the loop: every transition, the ramp times, and the
  * legs within their limits through all of them (plugin.conf's stroke and limits, 500 Hz); and on the bus's
  * status (gc_supervisor_step_drives): the fault mapping to GUSTCUE_FAULT_* bits and legs, the latch while

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* The generated field against its own exact expectation and against von Karman, over seed
  * ensembles; determinism; the gc_turb life cycle and cache.
  *

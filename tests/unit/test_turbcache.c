@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* gc_turbcache: round trips bit for bit, the file name follows every key field, and every kind of bad
  * file (missing, foreign, other version / byte order / key, truncated, corrupt, too long) is a miss
  * with a one-line reason; saves are atomic. All files live in a mkdtemp directory removed at the end.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* Tests of gc_vk (the von Karman model) and gc_turbspec (the box coefficients, Mann's FFT method).
  * Deterministic: random inputs come from splitmix64 (test_uniform); no noise fields are drawn, the
  * statistics are checked on the coefficients themselves (expected variances and spectra). */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-2.0-or-later */
 /* CW2 washout and augmentation channels against their continuous transfer functions.
  *
  * The running gc_washout / gc_augment are driven with a small sinusoid on one input; the response is

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-2.0-or-later
 """gustcue_tools: the Python tools around the gustcue plugin, one module per command.
 
     canlog         gustcue-canlog         record, replay and verify CANopen CiA 402 CSP traffic (python-can)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-2.0-or-later
 """gustcue-canlog: record, replay and verify CANopen CiA 402 CSP traffic of gustcue's six drives.
 
 Needs python-can (tested with 4.6.1 from PyPI and Debian 12's 4.1.0): the command gustcue-canlog of the

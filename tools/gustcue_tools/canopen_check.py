@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-2.0-or-later
 """canopen_check: checks gustcue's CAN traffic with an independent CANopen implementation, the
 `canopen` package (PyPI, MIT), without vcan (python-can's in-process 'virtual' bus).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-2.0-or-later
 """gustcue-drives: six emulated CANopen CiA 402 drives in cyclic synchronous position (CSP) mode.
 
 Needs python-can (from PyPI): the command gustcue-drives of the venv that tests/can-venv.sh makes (the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-2.0-or-later
 """gustcue-fit: the paper's describing function a_z/w_G from a log, and low-order fits to it.
 
 Reid & Nahon (Augmenting Flight Simulator Motion Response to Turbulence) measured the describing

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-2.0-or-later
 # lib.sh: helpers for the vcan scenarios (sourced by tests/integration/vcan/scenarios.sh; POSIX sh). A scenario
 # is: its own plugin.conf, candump recording vcan with error frames, gustcue-host flying the plugin in
 # real time against the six emulated drives (tools/gustcue-drives, one process for all the

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-2.0-or-later
 # scenarios.sh [NAME...]: runs the vcan integration scenarios on a live vcan (inside the VM of
 # tests/integration/vm/run-in-vm.sh, or natively), each into $VC_OUT/NAME/, for tests/integration/vcan/vcan_check.py to
 # assert on. Prints "# ..." progress lines; exits 0 when every scenario ran to its end (what they

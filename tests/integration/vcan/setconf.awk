@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-2.0-or-later
 # setconf.awk: sets INI keys in a copy of plugin.conf. Usage:
 #   awk -f tests/integration/vcan/setconf.awk -v set='can.enabled=true;can.interface=vcan0;motion.rate_hz=100' plugin.conf
 # Each SECTION.KEY=VALUE replaces the key's line in that section (with its continuation lines, which

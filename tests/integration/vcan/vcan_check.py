@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-2.0-or-later
 """vcan_check: the assertions of the vcan integration tests, on what tests/integration/vcan/scenarios.sh recorded.
 
     python3 tests/integration/vcan/vcan_check.py [--vm] [--python VPY] OUT NAME...

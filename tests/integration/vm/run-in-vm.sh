@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-2.0-or-later
 # run-in-vm.sh CMD [ARG...]: runs CMD inside a small QEMU (TCG) virtual machine whose kernel has
 # SocketCAN, with vcan0 up, and exits with CMD's exit status. For machines whose own kernel has no
 # CAN (socket(AF_CAN) fails with errno 97, `ip link add ... type vcan` fails).

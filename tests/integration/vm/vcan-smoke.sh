@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-2.0-or-later
 # vcan-smoke.sh: checks that vcan0 works, for a VM (tests/integration/vm/run-in-vm.sh) or a native vcan:
 # vcan0 exists and is up, and a frame sent with can-utils' cansend comes back to candump.
 # Prints TAP; exits 0 only when every check passed. Environment: CAN_IF (default vcan0).
