@@ -70,25 +70,25 @@
 #include "bench_util.h"
 
 #define WARMUP_CYCLES 5000u
-#define TIMED_CYCLES 200000u
-#define CLOCK_PAIRS 200000u
-#define PERIOD_US 2000u          /* SYNC period, us (500 Hz) */
-#define CPM 100000.0             /* position counts per metre of leg */
-#define OFFSET_M 0.5             /* leg length at 0 counts, m */
-#define LEG_AMPL_M 0.05          /* leg motion amplitude, m */
-#define TWO_PI 6.283185307179586
+#define TIMED_CYCLES  200000u
+#define CLOCK_PAIRS   200000u
+#define PERIOD_US     2000u    /* SYNC period, us (500 Hz) */
+#define CPM           100000.0 /* position counts per metre of leg */
+#define OFFSET_M      0.5      /* leg length at 0 counts, m */
+#define LEG_AMPL_M    0.05     /* leg motion amplitude, m */
+#define TWO_PI        6.283185307179586
 
 /* part 2 */
-#define P_TIMED_FRAMES 100000u   /* timed host frames per scenario */
-#define P_WARMUP_FRAMES 1000u    /* frames after ACTIVE before the timed ones (2 s at 500 Hz) */
-#define P_ENGAGE_MAX_S 5.0       /* ACTIVE within this after create, s (the engage ramp takes ~1.8 s) */
-#define P_STEP_S 0.002           /* the 500 Hz host frame = plugin.conf's motion step, s */
-#define P_CPM 1e6                /* plugin.conf counts_per_m, counts per metre */
-#define P_OFFSET_M 0.5           /* position_offset_m written to the conf, m */
-#define P_PARK_M 1.75            /* plugin.conf park_leg_m: where the drives start, m */
-#define P_HEAVE_MPS2 1.5         /* heave input amplitude on f_pilot_B[2], m/s^2 */
-#define P_HEAVE_HZ 0.5           /* its frequency, Hz */
-#define P_STATES 8               /* enum gustcue_state values */
+#define P_TIMED_FRAMES  100000u /* timed host frames per scenario */
+#define P_WARMUP_FRAMES 1000u   /* frames after ACTIVE before the timed ones (2 s at 500 Hz) */
+#define P_ENGAGE_MAX_S  5.0     /* ACTIVE within this after create, s (the engage ramp takes ~1.8 s) */
+#define P_STEP_S        0.002   /* the 500 Hz host frame = plugin.conf's motion step, s */
+#define P_CPM           1e6     /* plugin.conf counts_per_m, counts per metre */
+#define P_OFFSET_M      0.5     /* position_offset_m written to the conf, m */
+#define P_PARK_M        1.75    /* plugin.conf park_leg_m: where the drives start, m */
+#define P_HEAVE_MPS2    1.5     /* heave input amplitude on f_pilot_B[2], m/s^2 */
+#define P_HEAVE_HZ      0.5     /* its frequency, Hz */
+#define P_STATES        8       /* enum gustcue_state values */
 
 enum { F_HB = 1, F_EMCY = 2, F_BUSOFF = 4 };
 
@@ -191,8 +191,8 @@ static void inject(rig *r, int faults, uint64_t k)
 typedef struct result {
     stats all, trans;
     size_t n_trans;
-    double rx_mean, tx_mean;    /* frames per timed cycle */
-    unsigned rx_max, tx_max;    /* frames in one cycle */
+    double rx_mean, tx_mean; /* frames per timed cycle */
+    unsigned rx_max, tx_max; /* frames in one cycle */
     double faulted_frac, tracking_frac;
     uint64_t rx_backlog_cycles, tx_dropped;
 } result;
@@ -262,11 +262,7 @@ static int part1(double *ns, double *trans_ns)
         return 1;
     }
     const scenario scenarios[] = {
-        {"tracking", 0},
-        {"hb loss", F_HB},
-        {"emcy", F_EMCY},
-        {"bus-off", F_BUSOFF},
-        {"all", F_HB | F_EMCY | F_BUSOFF},
+        {"tracking", 0}, {"hb loss", F_HB}, {"emcy", F_EMCY}, {"bus-off", F_BUSOFF}, {"all", F_HB | F_EMCY | F_BUSOFF},
     };
     printf("%-9s %-11s %7s %7s %7s %7s %7s %7s   %s\n", "scenario", "cycles", "n", "median", "p99", "p99.9", "max",
            "mean", "(us)  rx/cycle mean max  tx/cycle mean max  faulted  tracking");
@@ -300,10 +296,10 @@ static int part1(double *ns, double *trans_ns)
 typedef struct cycle_hook {
     gc_fakedrives *fd;
     int react;
-    uint64_t last_us;         /* time of the last cycle, us */
-    uint64_t reacted_us;      /* react 0: the time the bench last reacted at, us (0: not yet) */
-    unsigned cycles;          /* cycles since the bench last cleared it */
-    uint64_t off_time;        /* react 0: cycles that did not come at reacted_us */
+    uint64_t last_us;    /* time of the last cycle, us */
+    uint64_t reacted_us; /* react 0: the time the bench last reacted at, us (0: not yet) */
+    unsigned cycles;     /* cycles since the bench last cleared it */
+    uint64_t off_time;   /* react 0: cycles that did not come at reacted_us */
 } cycle_hook;
 
 static void on_cycle(void *user, uint64_t now_us)
@@ -322,26 +318,26 @@ typedef enum pfault { PF_NONE, PF_HB, PF_EMCY, PF_FAULT_BIT, PF_BUSOFF } pfault;
 typedef struct pscenario {
     const char *name;
     pfault fault;
-    double dt_s;              /* host frame, s */
+    double dt_s; /* host frame, s */
 } pscenario;
 
 typedef struct prig {
-    gc_fakedrives fd;         /* used in place: not moved after init */
+    gc_fakedrives fd; /* used in place: not moved after init */
     cycle_hook h;
     gustcue_plugin *p;
     gustcue_frame_in in;
     gustcue_frame_out out;
-    double t_s;               /* host time, s */
+    double t_s; /* host time, s */
 } prig;
 
 typedef struct presult {
     stats all, by_state[P_STATES];
-    stats react;              /* 500 Hz: the untimed gc_fakedrives_react between frames, us */
+    stats react; /* 500 Hz: the untimed gc_fakedrives_react between frames, us */
     size_t n_state[P_STATES];
     unsigned cycles_min, cycles_max; /* CAN cycles in one timed frame */
     double cycles_mean;
-    heap_calls heap;          /* inside the timed frame() calls */
-    long long heap_growth;    /* glibc heap in use, bytes, over the timed frames */
+    heap_calls heap;       /* inside the timed frame() calls */
+    long long heap_growth; /* glibc heap in use, bytes, over the timed frames */
     unsigned long create_allocs, destroy_frees, rc_errors;
     uint32_t end_state, faults_seen; /* GUSTCUE_FAULT_* bits of any timed frame */
     /* the timed frames in which the state changed */
@@ -355,8 +351,8 @@ typedef struct presult {
 
 static const char *state_name(uint32_t s)
 {
-    static const char *const names[P_STATES] = {"OFF",     "CONNECTING", "ENGAGING", "ACTIVE",
-                                                "HOLD",    "PARKING",    "PARKED",   "FAULT"};
+    static const char *const names[P_STATES] = {"OFF",  "CONNECTING", "ENGAGING", "ACTIVE",
+                                                "HOLD", "PARKING",    "PARKED",   "FAULT"};
     return s < P_STATES ? names[s] : "?";
 }
 
@@ -402,8 +398,10 @@ static int write_conf(const char *src, const char *dst)
     }
     fclose(in);
     if (fclose(out) != 0 || done_mask != (1u << n_edits) - 1u) {
-        fprintf(stderr, "bench_can: %s: not every key to edit was found ([can] enabled, node_ids, "
-                        "position_offset_m, [turbulence] source)\n", src);
+        fprintf(stderr,
+                "bench_can: %s: not every key to edit was found ([can] enabled, node_ids, "
+                "position_offset_m, [turbulence] source)\n",
+                src);
         return -1;
     }
     return 0;
@@ -436,19 +434,28 @@ static double react_between(prig *r)
 static void put_fault(prig *r, pfault f)
 {
     switch (f) {
-    case PF_NONE: break;
-    case PF_HB: gc_fakedrives_stop_heartbeat(&r->fd, 2); break;
-    case PF_EMCY: gc_fakedrives_emcy(&r->fd, 0, 0x2310); break;           /* overcurrent */
-    case PF_FAULT_BIT: gc_fakedrives_fault(&r->fd, 4, 0x7121); break;     /* motor blocked */
-    case PF_BUSOFF: gc_fakedrives_busoff(&r->fd); break;
+    case PF_NONE:
+        break;
+    case PF_HB:
+        gc_fakedrives_stop_heartbeat(&r->fd, 2);
+        break;
+    case PF_EMCY:
+        gc_fakedrives_emcy(&r->fd, 0, 0x2310);
+        break; /* overcurrent */
+    case PF_FAULT_BIT:
+        gc_fakedrives_fault(&r->fd, 4, 0x7121);
+        break; /* motor blocked */
+    case PF_BUSOFF:
+        gc_fakedrives_busoff(&r->fd);
+        break;
     }
 }
 
 /* A fresh plugin on fresh drives to ACTIVE, warmed up, the fault put on the bus, P_TIMED_FRAMES timed
  * frames, destroyed. us, react_us, part, st: P_TIMED_FRAMES each (the frames, us; the reactions
  * between them, us; scratch; the state after each frame). Returns 0, or -1 with a message. */
-static int prun(const pscenario *sc, const char *conf, prig *r, double *us, double *react_us, double *part,
-                uint8_t *st, presult *res)
+static int prun(const pscenario *sc, const char *conf, prig *r, double *us, double *react_us, double *part, uint8_t *st,
+                presult *res)
 {
     static const uint8_t ids[GC_FAKEDRIVES_N] = {3, 4, 5, 6, 7, 9};
     int32_t pos[GC_FAKEDRIVES_N];
@@ -549,8 +556,9 @@ static int prun(const pscenario *sc, const char *conf, prig *r, double *us, doub
         status = -1;
     }
     if (!r->h.react && (res->cycles_min != 1 || res->cycles_max != 1 || r->h.off_time)) {
-        fprintf(stderr, "bench_can: %s: %u..%u CAN cycles per 500 Hz frame, %llu not at the time the drives "
-                        "answered at: the untimed reaction is not what the hook would have done\n",
+        fprintf(stderr,
+                "bench_can: %s: %u..%u CAN cycles per 500 Hz frame, %llu not at the time the drives "
+                "answered at: the untimed reaction is not what the hook would have done\n",
                 sc->name, res->cycles_min, res->cycles_max, (unsigned long long)r->h.off_time);
         status = -1;
     }
@@ -577,7 +585,7 @@ static void pprint_row(const char *name, const char *which, size_t n, const stat
 /* Part 2. conf_src: plugin.conf. us, part: P_TIMED_FRAMES samples each. Returns 0 or 1. */
 static int part2(const char *conf_src, double *us, double *part)
 {
-    stats react = {0};        /* the drives' reaction in the 500 Hz tracking scenario, us */
+    stats react = {0}; /* the drives' reaction in the 500 Hz tracking scenario, us */
     char dir[] = "/tmp/gustcue-bench-can-XXXXXX", conf[sizeof dir + 16];
     if (!mkdtemp(dir)) {
         fprintf(stderr, "bench_can: mkdtemp failed\n");
@@ -595,12 +603,8 @@ static int part2(const char *conf_src, double *us, double *part)
     memset(st, 0, P_TIMED_FRAMES);
     memset(react_us, 0, P_TIMED_FRAMES * sizeof *react_us);
     const pscenario scenarios[] = {
-        {"tracking", PF_NONE, P_STEP_S},
-        {"hb loss", PF_HB, P_STEP_S},
-        {"emcy", PF_EMCY, P_STEP_S},
-        {"fault bit", PF_FAULT_BIT, P_STEP_S},
-        {"bus-off", PF_BUSOFF, P_STEP_S},
-        {"60 Hz host", PF_NONE, 1.0 / 60.0},
+        {"tracking", PF_NONE, P_STEP_S},       {"hb loss", PF_HB, P_STEP_S},     {"emcy", PF_EMCY, P_STEP_S},
+        {"fault bit", PF_FAULT_BIT, P_STEP_S}, {"bus-off", PF_BUSOFF, P_STEP_S}, {"60 Hz host", PF_NONE, 1.0 / 60.0},
     };
     printf("%-11s %-10s %6s %7s %7s %7s %8s %7s  %s\n", "scenario", "frames", "n", "median", "p99", "p99.9", "max",
            "mean", "(us)  cycles/frame  heap calls       state reached");
@@ -632,9 +636,9 @@ static int part2(const char *conf_src, double *us, double *part)
                 printf("  (frames ending in %s)\n", state_name(k));
             }
         for (unsigned c = 0; c < res.n_change; c++)
-            printf("%-11s frame %zu (%.3f s after the fault): %s -> %s, %.2f us\n", "",
-                   res.change[c].frame, (double)(res.change[c].frame + 1) * sc->dt_s,
-                   state_name(res.change[c].from), state_name(res.change[c].to), res.change[c].us);
+            printf("%-11s frame %zu (%.3f s after the fault): %s -> %s, %.2f us\n", "", res.change[c].frame,
+                   (double)(res.change[c].frame + 1) * sc->dt_s, state_name(res.change[c].from),
+                   state_name(res.change[c].to), res.change[c].us);
         if (sc->fault != PF_NONE)
             printf("%-11s faults reported: 0x%08x\n", "", res.faults_seen);
         if (sc->fault == PF_NONE && sc->dt_s <= P_STEP_S * 1.5)

@@ -45,11 +45,11 @@
 #define BENCH_UTIL_HEAP
 #include "bench_util.h"
 
-#define WARMUP_FRAMES 5000u
-#define TIMED_FRAMES 200000u
-#define CLOCK_PAIRS 200000u
+#define WARMUP_FRAMES   5000u
+#define TIMED_FRAMES    200000u
+#define CLOCK_PAIRS     200000u
 #define DEFAULT_RATE_HZ 500.0
-#define TWO_PI 6.283185307179586
+#define TWO_PI          6.283185307179586
 
 /* ------------------------------------------------------------------------------------------------- */
 /* Small helpers                                                                                      */
@@ -183,8 +183,8 @@ typedef struct result {
 
 /* Creates a fresh instance, runs warm-up and timed frames, destroys it. frame_ns and step_ns hold
  * TIMED_FRAMES samples each, allocated by the caller. Returns 0, or -1 if create() failed. */
-static int run_scenario(const gustcue_api *api, const char *conf, double rate_hz, const scenario *sc,
-                        double *frame_ns, double *step_ns, result *r)
+static int run_scenario(const gustcue_api *api, const char *conf, double rate_hz, const scenario *sc, double *frame_ns,
+                        double *step_ns, result *r)
 {
     char err[512] = "";
     memset(r, 0, sizeof *r);
@@ -245,8 +245,7 @@ static int run_scenario(const gustcue_api *api, const char *conf, double rate_hz
 
 static void print_row(const char *name, const char *unit, const stats *s)
 {
-    printf("%-15s %-5s %8.0f %8.0f %8.0f %9.0f %9.1f", name, unit, s->median, s->p99, s->p999, s->max,
-           s->mean);
+    printf("%-15s %-5s %8.0f %8.0f %8.0f %9.0f %9.1f", name, unit, s->median, s->p99, s->p999, s->max, s->mean);
 }
 
 /* ------------------------------------------------------------------------------------------------- */
@@ -276,8 +275,8 @@ int main(int argc, char **argv)
     const gustcue_api *api = get_api();
     if (!api || api->abi_version != GUSTCUE_ABI_VERSION || !api->create || !api->frame || !api->destroy ||
         !api->version) {
-        fprintf(stderr, "bench_frame: %s: ABI version %u, expected %u (or an incomplete API table)\n",
-                plugin_path, api ? (unsigned)api->abi_version : 0u, (unsigned)GUSTCUE_ABI_VERSION);
+        fprintf(stderr, "bench_frame: %s: ABI version %u, expected %u (or an incomplete API table)\n", plugin_path,
+                api ? (unsigned)api->abi_version : 0u, (unsigned)GUSTCUE_ABI_VERSION);
         dlclose(lib);
         return 1;
     }
@@ -289,8 +288,7 @@ int main(int argc, char **argv)
     printf("gustcue frame() benchmark: plugin %s, version %s, ABI %u\n", plugin_path, api->version(),
            (unsigned)api->abi_version);
     printf("cpu: %s\n", cpu);
-    printf("conf: %s, [motion] rate_hz = %g%s\n", conf_path, rate_hz,
-           rate_found ? "" : " (not found; assumed)");
+    printf("conf: %s, [motion] rate_hz = %g%s\n", conf_path, rate_hz, rate_found ? "" : " (not found; assumed)");
     printf("note: medians and percentiles of single frame() calls (%u timed after %u warm-up frames per\n"
            "      scenario, fresh instance each, unpinned, other load not controlled). A report, not a\n"
            "      pass/fail test; the one requirement checked is that frame() makes no heap calls.\n",
@@ -344,12 +342,12 @@ int main(int argc, char **argv)
         if (!header_done) {
             create_allocs = r.create_allocs;
             destroy_frees = r.destroy_frees;
-            printf("heap calls during create(): %lu allocations, during destroy(): %lu frees (%s)\n",
-                   create_allocs, destroy_frees,
+            printf("heap calls during create(): %lu allocations, during destroy(): %lu frees (%s)\n", create_allocs,
+                   destroy_frees,
                    create_allocs > 0 && destroy_frees > 0 ? "the counter sees the plugin's calls"
                                                           : "NOT SEEN: counting misses the plugin");
-            printf("\n%-15s %-5s %8s %8s %8s %9s %9s  %s\n", "scenario", "per", "median", "p99", "p99.9",
-                   "max", "mean", "(ns)   steps/frame  limited  fk-fail  heap calls");
+            printf("\n%-15s %-5s %8s %8s %8s %9s %9s  %s\n", "scenario", "per", "median", "p99", "p99.9", "max", "mean",
+                   "(ns)   steps/frame  limited  fk-fail  heap calls");
             header_done = 1;
         }
         print_row(sc->name, "frame", &r.frame);

@@ -27,7 +27,7 @@
 typedef struct host_options {
     const char *plugin, *conf, *input, *out, *aircraft, *scenario;
     double rate_hz, duration_s;
-    double stall_at_s, stall_s;        /* --stall-at S:D */
+    double stall_at_s, stall_s; /* --stall-at S:D */
     bool have_duration, quiet, help, realtime, have_stall;
 } host_options;
 
@@ -41,147 +41,145 @@ typedef struct host_stats {
     size_t frames, rc_bad, first_bad;
     int first_bad_rc;
     size_t limited, fault_input, fault_overrun, fault_fk, fault_internal;
-    double s_sum2[3], s_peak[3];       /* S_I1_z, S_I2_z, S_I_z */
-    double b_sum2[3], b_peak[3];       /* beta_S phi, theta, psi (rad) */
+    double s_sum2[3], s_peak[3]; /* S_I1_z, S_I2_z, S_I_z */
+    double b_sum2[3], b_peak[3]; /* beta_S phi, theta, psi (rad) */
     double leg_min, leg_max;
     /* --aircraft */
-    double az_sum2, az_peak;           /* a_pilot_z, m/s^2 */
-    double alt_peak, tas_peak;         /* peak |change| from t = 0, m and m/s */
-    double alt_end, tas_end, t_end;    /* at the last frame flown */
+    double az_sum2, az_peak;        /* a_pilot_z, m/s^2 */
+    double alt_peak, tas_peak;      /* peak |change| from t = 0, m and m/s */
+    double alt_end, tas_end, t_end; /* at the last frame flown */
     /* --realtime */
-    size_t late;                       /* frames that ended after the next frame's deadline */
+    size_t late; /* frames that ended after the next frame's deadline */
     double late_max_s;
 } host_stats;
 
 static void usage(FILE *f)
 {
-    fprintf(f,
-"usage: " PROG " --plugin LIB.so --conf FILE [--rate HZ] --duration S [--input SPEC]\n"
-"                    [--aircraft FILE.ini [--scenario NAME]] [--realtime] [--stall-at S:D]\n"
-"                    [--out FILE.csv|-] [--quiet]\n"
-"       " PROG " --help\n"
-"\n"
-"Loads the gustcue plugin LIB.so with dlopen(), creates it from the INI file FILE and flies it for\n"
-"S seconds at HZ host frames per second (frame k at t_s = k/HZ, dt_s = 1/HZ), one frame() per frame.\n"
-"Without --aircraft the frames are scripted level flight plus the --input terms; with --aircraft they\n"
-"come from the host's own flight equations (block 1 of the paper's Fig. 4), see below.\n"
-"\n"
-"options (also accepted as --option=VALUE):\n"
-"  --plugin LIB.so   the plugin library (required; a name without '/' is taken from the current\n"
-"                    directory)\n"
-"  --conf FILE       the plugin's INI configuration, passed to create() (required)\n"
-"  --rate HZ         host frame rate, Hz (default 60)\n"
-"  --duration S      run time, s: the frames with t_s < S (required, except with replay, where it\n"
-"                    defaults to the whole file and otherwise limits the run to rows with\n"
-"                    t_s - t_s(first row) < S)\n"
-"  --input SPEC      what the aircraft does (default level); see below\n"
-"  --aircraft FILE.ini  fly the host's block-1 flight model of this aircraft file (e.g.\n"
-"                    data/b747-cruise.ini), trimmed in straight and level flight at the file's\n"
-"                    altitude and true airspeed; see below\n"
-"  --scenario NAME   what block 1 does (needs --aircraft; default level): level, gust-step:W_MPS or\n"
-"                    pilot-doublet[:AMP_DEG]; see below\n"
-"  --realtime        pace the frames in real time: frame k+1 starts at the absolute deadline\n"
-"                    start + (its t_s - the first t_s) on CLOCK_MONOTONIC (clock_nanosleep,\n"
-"                    TIMER_ABSTIME, so no drift builds up), and the run ends one frame after the last\n"
-"                    frame's start; a frame that ends after the next deadline is counted as late in\n"
-"                    the summary and the next one starts at once. Without it the frames run as fast\n"
-"                    as possible. The simulated time and every output are the same either way.\n"
-"  --stall-at S:D    before the first frame at host time >= S s (its t_s; with replay, the time since\n"
-"                    the first row), stop calling frame() for D s of wall-clock time: the plugin\n"
-"                    stays loaded and, with [motion] thread = true, its thread keeps running (a test\n"
-"                    of its host watchdog); then go on with that frame. The simulated time does not\n"
-"                    jump (t_s and dt_s are unchanged); with --realtime the pacing restarts after the\n"
-"                    stall (no burst of late frames). Prints the stall's start and end on\n"
-"                    CLOCK_REALTIME (the clock of candump's timestamps) on stderr, unless --quiet\n"
-"  --out FILE.csv    write one CSV row per frame ('-' is stdout; without --out no CSV is written)\n"
-"  --quiet           no summary on stderr\n"
-"  --help, -h        this text\n"
-"\n"
-"SPEC: terms joined by '+', each added on top of steady level flight (f_pilot_B = (0, 0, -g), zero\n"
-"rates and attitude, tas 205.8 m/s (400 kt), pos_I = (tas t, 0, -6400.8 m), vel_I = (tas, 0, 0),\n"
-"no host gust, flags 0). Times are host times t_s in seconds. Only a '+' followed by a letter\n"
-"separates terms, so 1e+3 and +2 stay numbers.\n"
-"  level                       nothing added\n"
-"  step:AXIS:AMP[:T0_S]        AMP added for t >= T0 (default T0 = 1 s)\n"
-"  sine:AXIS:AMP:W_RADPS[:T0_S] AMP sin(W (t - T0)) added for t >= T0 (default T0 = 0)\n"
-"  turb:SIGMA_MPS[:SEED]       host vertical turbulence added to host_gust_B[2] (w_G): Dryden filter\n"
-"                              (MIL-F-8785C, L = 762 m, V = tas) driven by Gaussian white noise from\n"
-"                              a splitmix64 generator seeded with SEED (default 1), discretised\n"
-"                              exactly at the frame's dt; std dev SIGMA once it has built up from\n"
-"                              rest (a few L/V = 3.7 s); no gust while tas < 0.1 m/s\n"
-"  replay:FILE.csv             frames from a CSV with a header line (this program's --out format or\n"
-"                              any subset of its input columns, matched by name; other columns are\n"
-"                              ignored, missing ones keep the level-flight value; with a t_s column\n"
-"                              each row is one frame and dt_s defaults to the t_s difference, first\n"
-"                              row 1/HZ); at most one replay term\n"
-"  pause:T0_S:T1_S             flag PAUSED for T0 <= t < T1\n"
-"  reset:T0_S                  flag RESET on the first frame with t >= T0\n"
-"  ground                      flag ON_GROUND on every frame\n"
-"AXIS: fx fy fz (f_pilot_B, m/s^2), p q r (omega_B, rad/s), phi theta psi (euler, rad),\n"
-"      ug vg wg (host_gust_B[0..2], m/s), pg qg rg (host_gust_B[3..5], rad/s), tas (tas_mps, m/s;\n"
-"      pos_I and vel_I keep the level-flight values)\n"
-"example: --input 'turb:2.18:7+step:fz:-2.0:20+step:fz:2.0:23'\n"
-"\n"
-"--aircraft: block 1 is the nonlinear 6-DOF flight model of the aircraft file (gc_flight: CVODE,\n"
-"rtol 1e-8, atol 1e-10, at most 500 internal steps a frame), trimmed at t = 0 at the file's\n"
-"condition (wings level, heading north, pos_I = (0, 0, -altitude)). Every frame k (host time\n"
-"t = k/HZ) holds the controls (trim plus the scenario's input at t) and the gust T1 over the\n"
-"interval that ends at frame k, integrates block 1 over it (frame 0 is the trim point itself,\n"
-"nothing integrated) and gives the plugin the model's t_s, f_pilot_B (the specific force at the\n"
-"pilot station), omega_B, euler, pos_I, vel_I and tas_mps, with dt_s = 1/HZ. Trimmed level flight\n"
-"is at theta = alpha (trim), so the plugin sees the pitched 1 g, f_pilot_B = (g sin theta, 0,\n"
-"-g cos theta), and its tilt coordination takes up the pitch in the first seconds. The gusts:\n"
-"  T1 (block 1)  = the plugin's gust_B of the previous frame (its own turbulence, non-zero only\n"
-"                  with [turbulence] source = plugin) + the host-side gust;\n"
-"  host_gust_B   = the host-side gust (the scenario's gust plus the --input gust terms ug vg wg pg\n"
-"                  qg rg and turb, whose Dryden filter flies at the model's TAS), which a plugin with\n"
-"                  source = host takes as T2.\n"
-"With --aircraft the --input terms that set f_pilot_B, omega_B, euler or tas (step/sine on fx fy fz\n"
-"p q r phi theta psi tas) and replay are refused: the model supplies them. The gust terms and the\n"
-"flag terms pause, reset and ground still work (the flags go to the plugin; block 1 keeps flying).\n"
-"\n"
-"--scenario (the scenario's inputs start at t = 1 s):\n"
-"  level                 controls fixed at trim; turbulence only from the plugin's T1 (source =\n"
-"                        plugin) and the --input gust terms\n"
-"  gust-step:W_MPS       a step vertical gust of W m/s from t = 1 s on (gustcue's convention: w_G > 0\n"
-"                        is a downdraft, which pushes the cockpit down, a_pilot_z > 0), applied to\n"
-"                        block 1 and passed as host_gust_B[2]; controls at trim; no other host gust\n"
-"                        (--input gust terms are refused); the plugin's T1 is still added to block 1\n"
-"  pilot-doublet[:AMP_DEG]  an elevator doublet about trim: +AMP (default 2 deg) for 1 <= t < 2 s,\n"
-"                        -AMP for 2 <= t < 3 s, then trim; still air: no T1 from the plugin, no\n"
-"                        host gust (--input gust terms are refused). A plugin with source = plugin\n"
-"                        still drives its own augmentation from its own field.\n"
-"\n"
-"CSV columns: t_s,dt_s,f_pilot_B_x..z,omega_B_p..r,euler_phi..psi,pos_I_n..d,vel_I_n..d,tas_mps,\n"
-"host_gust_B_u..r,flags, then gust_B_u..r,a_aug_I_x..z,S_I1_x..z,S_I2_x..z,S_I_x..z,\n"
-"beta_S_phi..psi,leg_1_m..leg_6_m,state,faults,rc (%%.17g, so a run's CSV replays exactly).\n"
-"With --aircraft these follow, the block-1 numbers of the frame:\n"
-"  model_u_mps,model_v_mps,model_w_mps       body velocity after the frame's integration, m/s\n"
-"  model_p_radps,model_q_radps,model_r_radps body rates, rad/s\n"
-"  model_phi_rad,model_theta_rad,model_psi_rad  Euler angles, rad\n"
-"  model_n_m,model_e_m,model_d_m             c.g. position, NED, m\n"
-"  alpha_rad,beta_rad,model_tas_mps          air-relative angle of attack, sideslip, rad; TAS, m/s\n"
-"  f_pilot_x_mps2,f_pilot_y_mps2,f_pilot_z_mps2  specific force at the pilot station, F_B, m/s^2\n"
-"  a_pilot_x_mps2,a_pilot_y_mps2,a_pilot_z_mps2  acceleration there, a = f + g_B, F_B, m/s^2\n"
-"  gust_u_mps,gust_v_mps,gust_w_mps,gust_p_radps,gust_q_radps,gust_r_radps  the gust T1 applied to\n"
-"                                            block 1 over the frame, F_B, m/s and rad/s\n"
-"  de_rad                                    elevator, rad (trailing edge down positive)\n"
-"A run with --aircraft replays without --aircraft (replay:FILE.csv takes its input columns and\n"
-"ignores the block-1 ones) to the same plugin outputs.\n"
-"\n"
-"summary (stderr, unless --quiet): frames, rc != 0, rms and peak of S_I1_z, S_I2_z, S_I_z and\n"
-"beta_S, leg range, LIMITED frames; with --aircraft the trim (alpha, elevator, thrust), the altitude\n"
-"and TAS change over the run and the rms a_pilot_z; with --realtime the late frames.\n"
-"\n"
-"exit status: 0 run completed (frames with rc != 0 are counted in the summary), 1 plugin could not\n"
-"be loaded or created (its message is printed), the CSV could not be written, or block 1 could not\n"
-"be trimmed or failed to integrate (the run stops at that frame), 2 usage error (bad option, SPEC,\n"
-"--scenario, replay or aircraft file, --scenario without --aircraft, an --input term refused with\n"
-"--aircraft, or an --out file that cannot be created).\n");
+    fprintf(f, "usage: " PROG " --plugin LIB.so --conf FILE [--rate HZ] --duration S [--input SPEC]\n"
+               "                    [--aircraft FILE.ini [--scenario NAME]] [--realtime] [--stall-at S:D]\n"
+               "                    [--out FILE.csv|-] [--quiet]\n"
+               "       " PROG " --help\n"
+               "\n"
+               "Loads the gustcue plugin LIB.so with dlopen(), creates it from the INI file FILE and flies it for\n"
+               "S seconds at HZ host frames per second (frame k at t_s = k/HZ, dt_s = 1/HZ), one frame() per frame.\n"
+               "Without --aircraft the frames are scripted level flight plus the --input terms; with --aircraft they\n"
+               "come from the host's own flight equations (block 1 of the paper's Fig. 4), see below.\n"
+               "\n"
+               "options (also accepted as --option=VALUE):\n"
+               "  --plugin LIB.so   the plugin library (required; a name without '/' is taken from the current\n"
+               "                    directory)\n"
+               "  --conf FILE       the plugin's INI configuration, passed to create() (required)\n"
+               "  --rate HZ         host frame rate, Hz (default 60)\n"
+               "  --duration S      run time, s: the frames with t_s < S (required, except with replay, where it\n"
+               "                    defaults to the whole file and otherwise limits the run to rows with\n"
+               "                    t_s - t_s(first row) < S)\n"
+               "  --input SPEC      what the aircraft does (default level); see below\n"
+               "  --aircraft FILE.ini  fly the host's block-1 flight model of this aircraft file (e.g.\n"
+               "                    data/b747-cruise.ini), trimmed in straight and level flight at the file's\n"
+               "                    altitude and true airspeed; see below\n"
+               "  --scenario NAME   what block 1 does (needs --aircraft; default level): level, gust-step:W_MPS or\n"
+               "                    pilot-doublet[:AMP_DEG]; see below\n"
+               "  --realtime        pace the frames in real time: frame k+1 starts at the absolute deadline\n"
+               "                    start + (its t_s - the first t_s) on CLOCK_MONOTONIC (clock_nanosleep,\n"
+               "                    TIMER_ABSTIME, so no drift builds up), and the run ends one frame after the last\n"
+               "                    frame's start; a frame that ends after the next deadline is counted as late in\n"
+               "                    the summary and the next one starts at once. Without it the frames run as fast\n"
+               "                    as possible. The simulated time and every output are the same either way.\n"
+               "  --stall-at S:D    before the first frame at host time >= S s (its t_s; with replay, the time since\n"
+               "                    the first row), stop calling frame() for D s of wall-clock time: the plugin\n"
+               "                    stays loaded and, with [motion] thread = true, its thread keeps running (a test\n"
+               "                    of its host watchdog); then go on with that frame. The simulated time does not\n"
+               "                    jump (t_s and dt_s are unchanged); with --realtime the pacing restarts after the\n"
+               "                    stall (no burst of late frames). Prints the stall's start and end on\n"
+               "                    CLOCK_REALTIME (the clock of candump's timestamps) on stderr, unless --quiet\n"
+               "  --out FILE.csv    write one CSV row per frame ('-' is stdout; without --out no CSV is written)\n"
+               "  --quiet           no summary on stderr\n"
+               "  --help, -h        this text\n"
+               "\n"
+               "SPEC: terms joined by '+', each added on top of steady level flight (f_pilot_B = (0, 0, -g), zero\n"
+               "rates and attitude, tas 205.8 m/s (400 kt), pos_I = (tas t, 0, -6400.8 m), vel_I = (tas, 0, 0),\n"
+               "no host gust, flags 0). Times are host times t_s in seconds. Only a '+' followed by a letter\n"
+               "separates terms, so 1e+3 and +2 stay numbers.\n"
+               "  level                       nothing added\n"
+               "  step:AXIS:AMP[:T0_S]        AMP added for t >= T0 (default T0 = 1 s)\n"
+               "  sine:AXIS:AMP:W_RADPS[:T0_S] AMP sin(W (t - T0)) added for t >= T0 (default T0 = 0)\n"
+               "  turb:SIGMA_MPS[:SEED]       host vertical turbulence added to host_gust_B[2] (w_G): Dryden filter\n"
+               "                              (MIL-F-8785C, L = 762 m, V = tas) driven by Gaussian white noise from\n"
+               "                              a splitmix64 generator seeded with SEED (default 1), discretised\n"
+               "                              exactly at the frame's dt; std dev SIGMA once it has built up from\n"
+               "                              rest (a few L/V = 3.7 s); no gust while tas < 0.1 m/s\n"
+               "  replay:FILE.csv             frames from a CSV with a header line (this program's --out format or\n"
+               "                              any subset of its input columns, matched by name; other columns are\n"
+               "                              ignored, missing ones keep the level-flight value; with a t_s column\n"
+               "                              each row is one frame and dt_s defaults to the t_s difference, first\n"
+               "                              row 1/HZ); at most one replay term\n"
+               "  pause:T0_S:T1_S             flag PAUSED for T0 <= t < T1\n"
+               "  reset:T0_S                  flag RESET on the first frame with t >= T0\n"
+               "  ground                      flag ON_GROUND on every frame\n"
+               "AXIS: fx fy fz (f_pilot_B, m/s^2), p q r (omega_B, rad/s), phi theta psi (euler, rad),\n"
+               "      ug vg wg (host_gust_B[0..2], m/s), pg qg rg (host_gust_B[3..5], rad/s), tas (tas_mps, m/s;\n"
+               "      pos_I and vel_I keep the level-flight values)\n"
+               "example: --input 'turb:2.18:7+step:fz:-2.0:20+step:fz:2.0:23'\n"
+               "\n"
+               "--aircraft: block 1 is the nonlinear 6-DOF flight model of the aircraft file (gc_flight: CVODE,\n"
+               "rtol 1e-8, atol 1e-10, at most 500 internal steps a frame), trimmed at t = 0 at the file's\n"
+               "condition (wings level, heading north, pos_I = (0, 0, -altitude)). Every frame k (host time\n"
+               "t = k/HZ) holds the controls (trim plus the scenario's input at t) and the gust T1 over the\n"
+               "interval that ends at frame k, integrates block 1 over it (frame 0 is the trim point itself,\n"
+               "nothing integrated) and gives the plugin the model's t_s, f_pilot_B (the specific force at the\n"
+               "pilot station), omega_B, euler, pos_I, vel_I and tas_mps, with dt_s = 1/HZ. Trimmed level flight\n"
+               "is at theta = alpha (trim), so the plugin sees the pitched 1 g, f_pilot_B = (g sin theta, 0,\n"
+               "-g cos theta), and its tilt coordination takes up the pitch in the first seconds. The gusts:\n"
+               "  T1 (block 1)  = the plugin's gust_B of the previous frame (its own turbulence, non-zero only\n"
+               "                  with [turbulence] source = plugin) + the host-side gust;\n"
+               "  host_gust_B   = the host-side gust (the scenario's gust plus the --input gust terms ug vg wg pg\n"
+               "                  qg rg and turb, whose Dryden filter flies at the model's TAS), which a plugin with\n"
+               "                  source = host takes as T2.\n"
+               "With --aircraft the --input terms that set f_pilot_B, omega_B, euler or tas (step/sine on fx fy fz\n"
+               "p q r phi theta psi tas) and replay are refused: the model supplies them. The gust terms and the\n"
+               "flag terms pause, reset and ground still work (the flags go to the plugin; block 1 keeps flying).\n"
+               "\n"
+               "--scenario (the scenario's inputs start at t = 1 s):\n"
+               "  level                 controls fixed at trim; turbulence only from the plugin's T1 (source =\n"
+               "                        plugin) and the --input gust terms\n"
+               "  gust-step:W_MPS       a step vertical gust of W m/s from t = 1 s on (gustcue's convention: w_G > 0\n"
+               "                        is a downdraft, which pushes the cockpit down, a_pilot_z > 0), applied to\n"
+               "                        block 1 and passed as host_gust_B[2]; controls at trim; no other host gust\n"
+               "                        (--input gust terms are refused); the plugin's T1 is still added to block 1\n"
+               "  pilot-doublet[:AMP_DEG]  an elevator doublet about trim: +AMP (default 2 deg) for 1 <= t < 2 s,\n"
+               "                        -AMP for 2 <= t < 3 s, then trim; still air: no T1 from the plugin, no\n"
+               "                        host gust (--input gust terms are refused). A plugin with source = plugin\n"
+               "                        still drives its own augmentation from its own field.\n"
+               "\n"
+               "CSV columns: t_s,dt_s,f_pilot_B_x..z,omega_B_p..r,euler_phi..psi,pos_I_n..d,vel_I_n..d,tas_mps,\n"
+               "host_gust_B_u..r,flags, then gust_B_u..r,a_aug_I_x..z,S_I1_x..z,S_I2_x..z,S_I_x..z,\n"
+               "beta_S_phi..psi,leg_1_m..leg_6_m,state,faults,rc (%%.17g, so a run's CSV replays exactly).\n"
+               "With --aircraft these follow, the block-1 numbers of the frame:\n"
+               "  model_u_mps,model_v_mps,model_w_mps       body velocity after the frame's integration, m/s\n"
+               "  model_p_radps,model_q_radps,model_r_radps body rates, rad/s\n"
+               "  model_phi_rad,model_theta_rad,model_psi_rad  Euler angles, rad\n"
+               "  model_n_m,model_e_m,model_d_m             c.g. position, NED, m\n"
+               "  alpha_rad,beta_rad,model_tas_mps          air-relative angle of attack, sideslip, rad; TAS, m/s\n"
+               "  f_pilot_x_mps2,f_pilot_y_mps2,f_pilot_z_mps2  specific force at the pilot station, F_B, m/s^2\n"
+               "  a_pilot_x_mps2,a_pilot_y_mps2,a_pilot_z_mps2  acceleration there, a = f + g_B, F_B, m/s^2\n"
+               "  gust_u_mps,gust_v_mps,gust_w_mps,gust_p_radps,gust_q_radps,gust_r_radps  the gust T1 applied to\n"
+               "                                            block 1 over the frame, F_B, m/s and rad/s\n"
+               "  de_rad                                    elevator, rad (trailing edge down positive)\n"
+               "A run with --aircraft replays without --aircraft (replay:FILE.csv takes its input columns and\n"
+               "ignores the block-1 ones) to the same plugin outputs.\n"
+               "\n"
+               "summary (stderr, unless --quiet): frames, rc != 0, rms and peak of S_I1_z, S_I2_z, S_I_z and\n"
+               "beta_S, leg range, LIMITED frames; with --aircraft the trim (alpha, elevator, thrust), the altitude\n"
+               "and TAS change over the run and the rms a_pilot_z; with --realtime the late frames.\n"
+               "\n"
+               "exit status: 0 run completed (frames with rc != 0 are counted in the summary), 1 plugin could not\n"
+               "be loaded or created (its message is printed), the CSV could not be written, or block 1 could not\n"
+               "be trimmed or failed to integrate (the run stops at that frame), 2 usage error (bad option, SPEC,\n"
+               "--scenario, replay or aircraft file, --scenario without --aircraft, an --input term refused with\n"
+               "--aircraft, or an --out file that cannot be created).\n");
 }
 
-__attribute__((format(printf, 1, 2)))
-static int usage_error(const char *fmt, ...)
+__attribute__((format(printf, 1, 2))) static int usage_error(const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
@@ -212,8 +210,8 @@ static int parse_args(int argc, char **argv, host_options *o)
             o->realtime = true;
             continue;
         }
-        static const char *const valued[] = { "--plugin", "--conf", "--rate", "--duration", "--input", "--out",
-                                              "--aircraft", "--scenario", "--stall-at" };
+        static const char *const valued[] = {"--plugin", "--conf",     "--rate",     "--duration", "--input",
+                                             "--out",    "--aircraft", "--scenario", "--stall-at"};
         size_t which = sizeof valued / sizeof valued[0];
         const char *val = NULL;
         for (size_t v = 0; v < sizeof valued / sizeof valued[0]; v++) {
@@ -235,8 +233,12 @@ static int parse_args(int argc, char **argv, host_options *o)
             val = argv[++i];
         }
         switch (which) {
-        case 0: o->plugin = val; break;
-        case 1: o->conf = val; break;
+        case 0:
+            o->plugin = val;
+            break;
+        case 1:
+            o->conf = val;
+            break;
         case 2:
             if (!host_parse_double(val, &o->rate_hz) || !(o->rate_hz > 0.0) || o->rate_hz > 1e6)
                 return usage_error("--rate: '%s' is not a frame rate (a number of Hz, 0 < HZ <= 1e6)", val);
@@ -246,10 +248,18 @@ static int parse_args(int argc, char **argv, host_options *o)
                 return usage_error("--duration: '%s' is not a duration (a number of seconds > 0)", val);
             o->have_duration = true;
             break;
-        case 4: o->input = val; break;
-        case 5: o->out = val; break;
-        case 6: o->aircraft = val; break;
-        case 7: o->scenario = val; break;
+        case 4:
+            o->input = val;
+            break;
+        case 5:
+            o->out = val;
+            break;
+        case 6:
+            o->aircraft = val;
+            break;
+        case 7:
+            o->scenario = val;
+            break;
         case 8: {
             const char *colon = strchr(val, ':');
             char head[64];
@@ -264,7 +274,8 @@ static int parse_args(int argc, char **argv, host_options *o)
             o->have_stall = true;
             break;
         }
-        default: break;
+        default:
+            break;
         }
     }
     if (o->plugin == NULL || *o->plugin == '\0')
@@ -277,7 +288,8 @@ static int parse_args(int argc, char **argv, host_options *o)
         return usage_error("--aircraft: empty file name");
     if (o->scenario != NULL && o->aircraft == NULL)
         return usage_error("--scenario '%s' needs --aircraft FILE.ini (the scenarios fly the host's own "
-                           "flight model)", o->scenario);
+                           "flight model)",
+                           o->scenario);
     if (o->have_duration && o->duration_s * o->rate_hz > 1e9)
         return usage_error("--duration %g s at %g Hz is more than 1e9 frames", o->duration_s, o->rate_hz);
     return -1;
@@ -317,8 +329,8 @@ static int plugin_load(host_plugin *hp, const char *path, char *err, size_t err_
         return -1;
     }
     if (hp->api->abi_version != GUSTCUE_ABI_VERSION) {
-        snprintf(err, err_len, "%s: ABI version %" PRIu32 ", this host speaks %u", path,
-                 hp->api->abi_version, GUSTCUE_ABI_VERSION);
+        snprintf(err, err_len, "%s: ABI version %" PRIu32 ", this host speaks %u", path, hp->api->abi_version,
+                 GUSTCUE_ABI_VERSION);
         return -1;
     }
     if (hp->api->create == NULL || hp->api->frame == NULL || hp->api->destroy == NULL) {
@@ -362,19 +374,26 @@ static void stats_add(host_stats *st, const gustcue_frame_out *out, int rc, size
         }
         st->rc_bad++;
     }
-    if (out->faults & GUSTCUE_FAULT_LIMITED)  st->limited++;
-    if (out->faults & GUSTCUE_FAULT_INPUT)    st->fault_input++;
-    if (out->faults & GUSTCUE_FAULT_OVERRUN)  st->fault_overrun++;
-    if (out->faults & GUSTCUE_FAULT_FK)       st->fault_fk++;
-    if (out->faults & GUSTCUE_FAULT_INTERNAL) st->fault_internal++;
+    if (out->faults & GUSTCUE_FAULT_LIMITED)
+        st->limited++;
+    if (out->faults & GUSTCUE_FAULT_INPUT)
+        st->fault_input++;
+    if (out->faults & GUSTCUE_FAULT_OVERRUN)
+        st->fault_overrun++;
+    if (out->faults & GUSTCUE_FAULT_FK)
+        st->fault_fk++;
+    if (out->faults & GUSTCUE_FAULT_INTERNAL)
+        st->fault_internal++;
     acc(&st->s_sum2[0], &st->s_peak[0], out->S_I1[2]);
     acc(&st->s_sum2[1], &st->s_peak[1], out->S_I2[2]);
     acc(&st->s_sum2[2], &st->s_peak[2], out->S_I[2]);
     for (int i = 0; i < 3; i++)
         acc(&st->b_sum2[i], &st->b_peak[i], out->beta_S[i]);
     for (int i = 0; i < 6; i++) {
-        if (out->leg_m[i] < st->leg_min) st->leg_min = out->leg_m[i];
-        if (out->leg_m[i] > st->leg_max) st->leg_max = out->leg_m[i];
+        if (out->leg_m[i] < st->leg_min)
+            st->leg_min = out->leg_m[i];
+        if (out->leg_m[i] > st->leg_max)
+            st->leg_max = out->leg_m[i];
     }
 }
 
@@ -397,8 +416,7 @@ static void stats_print(const host_stats *st, const host_options *o, const char 
                         const host_scenario *scn)
 {
     const double n = st->frames > 0 ? (double)st->frames : 1.0, deg = 180.0 / M_PI;
-    fprintf(stderr, PROG ": plugin %s, %zu frames at %g Hz, input '%s'", version, st->frames, o->rate_hz,
-            o->input);
+    fprintf(stderr, PROG ": plugin %s, %zu frames at %g Hz, input '%s'", version, st->frames, o->rate_hz, o->input);
     if (m != NULL)
         fprintf(stderr, ", aircraft %s, scenario '%s'", o->aircraft, scn->text);
     fputc('\n', stderr);
@@ -407,31 +425,34 @@ static void stats_print(const host_stats *st, const host_options *o, const char 
         fprintf(stderr, " (first: frame %zu, rc %d: %s)", st->first_bad, st->first_bad_rc,
                 gustcue_strerror(st->first_bad_rc));
     fputc('\n', stderr);
-    static const char *const sname[3] = { "S_I1_z", "S_I2_z", "S_I_z " };
+    static const char *const sname[3] = {"S_I1_z", "S_I2_z", "S_I_z "};
     for (int i = 0; i < 3; i++)
         fprintf(stderr, "  %s      rms %10.6f m    peak |.| %10.6f m\n", sname[i], sqrt(st->s_sum2[i] / n),
                 st->s_peak[i]);
-    static const char *const bname[3] = { "phi  ", "theta", "psi  " };
+    static const char *const bname[3] = {"phi  ", "theta", "psi  "};
     for (int i = 0; i < 3; i++)
-        fprintf(stderr, "  beta_S %s rms %10.6f deg  peak |.| %10.6f deg\n", bname[i],
-                sqrt(st->b_sum2[i] / n) * deg, st->b_peak[i] * deg);
+        fprintf(stderr, "  beta_S %s rms %10.6f deg  peak |.| %10.6f deg\n", bname[i], sqrt(st->b_sum2[i] / n) * deg,
+                st->b_peak[i] * deg);
     if (st->frames > 0)
         fprintf(stderr, "  leg length   min %.6f m  max %.6f m\n", st->leg_min, st->leg_max);
     fprintf(stderr, "  frames LIMITED: %zu", st->limited);
     if (st->fault_input || st->fault_overrun || st->fault_fk || st->fault_internal)
-        fprintf(stderr, "   (INPUT %zu, OVERRUN %zu, FK %zu, INTERNAL %zu)", st->fault_input,
-                st->fault_overrun, st->fault_fk, st->fault_internal);
+        fprintf(stderr, "   (INPUT %zu, OVERRUN %zu, FK %zu, INTERNAL %zu)", st->fault_input, st->fault_overrun,
+                st->fault_fk, st->fault_internal);
     fputc('\n', stderr);
     if (m != NULL) {
         long steps, rhs;
         host_model_stats(m, &steps, &rhs);
-        fprintf(stderr, "  block 1: %s, trimmed at %.1f m, %.3f m/s: alpha %.6f deg, elevator %.6f deg, "
-                "thrust %.1f N (residual %.3g)\n", m->ac.name[0] ? m->ac.name : m->path, m->alt0_m,
-                m->tas0_mps, m->trim_alpha_rad * deg, m->trim.de_rad * deg, m->trim.thrust_N, m->trim_residual);
+        fprintf(stderr,
+                "  block 1: %s, trimmed at %.1f m, %.3f m/s: alpha %.6f deg, elevator %.6f deg, "
+                "thrust %.1f N (residual %.3g)\n",
+                m->ac.name[0] ? m->ac.name : m->path, m->alt0_m, m->tas0_mps, m->trim_alpha_rad * deg,
+                m->trim.de_rad * deg, m->trim.thrust_N, m->trim_residual);
         if (st->frames > 0) {
-            fprintf(stderr, "  block 1 from t = 0 to %.6g s: altitude change %+.6f m (peak |.| %.6f m), TAS change "
-                    "%+.6f m/s (peak |.| %.6f m/s)\n", st->t_end, st->alt_end - m->alt0_m, st->alt_peak,
-                    st->tas_end - m->tas0_mps, st->tas_peak);
+            fprintf(stderr,
+                    "  block 1 from t = 0 to %.6g s: altitude change %+.6f m (peak |.| %.6f m), TAS change "
+                    "%+.6f m/s (peak |.| %.6f m/s)\n",
+                    st->t_end, st->alt_end - m->alt0_m, st->alt_peak, st->tas_end - m->tas0_mps, st->tas_peak);
             fprintf(stderr, "  a_pilot_z    rms %10.6f m/s^2  peak |.| %10.6f m/s^2\n", sqrt(st->az_sum2 / n),
                     st->az_peak);
         }
@@ -491,9 +512,11 @@ static void stall(const host_options *o, size_t k, double t_s, struct timespec *
     clock_gettime(CLOCK_MONOTONIC, &m1);
     *start = ts_add(*start, ts_diff(m1, m0));
     if (!o->quiet)
-        fprintf(stderr, PROG ": stall: frame %zu (t_s %.6f s) not called for %.6f s, CLOCK_REALTIME %lld.%06ld to "
-                "%lld.%06ld\n", k, t_s, ts_diff(m1, m0), (long long)r0.tv_sec, r0.tv_nsec / 1000L,
-                (long long)r1.tv_sec, r1.tv_nsec / 1000L);
+        fprintf(stderr,
+                PROG ": stall: frame %zu (t_s %.6f s) not called for %.6f s, CLOCK_REALTIME %lld.%06ld to "
+                     "%lld.%06ld\n",
+                k, t_s, ts_diff(m1, m0), (long long)r0.tv_sec, r0.tv_nsec / 1000L, (long long)r1.tv_sec,
+                r1.tv_nsec / 1000L);
 }
 
 int main(int argc, char **argv)
@@ -534,8 +557,8 @@ int main(int argc, char **argv)
     bool truncated;
     size_t nframes = host_input_frames(&hi, opt.have_duration, opt.duration_s, &truncated);
     if (truncated && !opt.quiet)
-        fprintf(stderr, PROG ": note: replay:%s ends before --duration %g s; running its %zu rows\n",
-                hi.replay.path, opt.duration_s, nframes);
+        fprintf(stderr, PROG ": note: replay:%s ends before --duration %g s; running its %zu rows\n", hi.replay.path,
+                opt.duration_s, nframes);
 
     /* Block 1: loaded and trimmed before the plugin, so that a bad aircraft file is a usage error. */
     host_model model;
@@ -631,8 +654,10 @@ int main(int argc, char **argv)
                 T1[i] = host_gust[i] + (with_plugin ? plugin_T1[i] : 0.0);
             }
             if (host_model_frame(mp, &scn, k, t_s, T1) != 0) {
-                fprintf(stderr, PROG ": block 1: the integration from t = %.17g s to %.17g s (frame %zu) "
-                        "failed with CVODE flag %d; the run stops there\n", mp->out.t_s, t_s, k, mp->fail_rc);
+                fprintf(stderr,
+                        PROG ": block 1: the integration from t = %.17g s to %.17g s (frame %zu) "
+                             "failed with CVODE flag %d; the run stops there\n",
+                        mp->out.t_s, t_s, k, mp->fail_rc);
                 status = HOST_EXIT_PLUGIN;
                 break;
             }

@@ -17,15 +17,16 @@
 #include "gustcue/gustcue.h"
 
 /* Exit statuses. */
-#define HOST_EXIT_OK     0 /* the run completed */
-#define HOST_EXIT_PLUGIN 1 /* the plugin could not be loaded or created, the CSV could not be written, or
+#define HOST_EXIT_OK 0 /* the run completed */
+#define HOST_EXIT_PLUGIN \
+    1                     /* the plugin could not be loaded or created, the CSV could not be written, or
                               block 1 (--aircraft) could not be trimmed or failed to integrate */
-#define HOST_EXIT_USAGE  2 /* bad command line, --input SPEC, --scenario, replay or aircraft file */
+#define HOST_EXIT_USAGE 2 /* bad command line, --input SPEC, --scenario, replay or aircraft file */
 
 /* Steady level flight, the default frame: 400 kt true airspeed northbound at 21,000 ft. */
-#define HOST_TAS_MPS   205.8
-#define HOST_DOWN_M    (-6400.8)
-#define HOST_RATE_HZ   60.0
+#define HOST_TAS_MPS 205.8
+#define HOST_DOWN_M  (-6400.8)
+#define HOST_RATE_HZ 60.0
 
 /* Host-turbulence Dryden vertical filter (MIL-F-8785C, medium altitude): scale length, m. */
 #define HOST_DRYDEN_L_M 762.0
@@ -57,15 +58,15 @@ size_t host_out_columns(const host_column **cols);
  * the state after the frame's integration, alpha, beta, the pilot-station specific force and heave
  * acceleration, the gust T1 applied to block 1 over the frame and the elevator. */
 typedef struct host_model_row {
-    double vel_B[3];      /* u, v, w, m/s */
-    double omega_B[3];    /* p, q, r, rad/s */
-    double euler[3];      /* phi, theta, psi, rad */
-    double pos_I[3];      /* north, east, down, m */
+    double vel_B[3];   /* u, v, w, m/s */
+    double omega_B[3]; /* p, q, r, rad/s */
+    double euler[3];   /* phi, theta, psi, rad */
+    double pos_I[3];   /* north, east, down, m */
     double alpha_rad, beta_rad, tas_mps;
-    double f_pilot_B[3];  /* specific force at the pilot station, F_B, m/s^2 */
-    double a_pilot_B[3];  /* acceleration at the pilot station, F_B, m/s^2 (f + g_B) */
-    double gust_B[6];     /* T1 applied to block 1 over the frame: u, v, w (m/s), p, q, r (rad/s) */
-    double de_rad;        /* elevator */
+    double f_pilot_B[3]; /* specific force at the pilot station, F_B, m/s^2 */
+    double a_pilot_B[3]; /* acceleration at the pilot station, F_B, m/s^2 (f + g_B) */
+    double gust_B[6];    /* T1 applied to block 1 over the frame: u, v, w (m/s), p, q, r (rad/s) */
+    double de_rad;       /* elevator */
 } host_model_row;
 
 /* The 28 double block-1 columns (model_u_mps ... de_rad) in CSV order, offsets into host_model_row. */
@@ -76,8 +77,7 @@ size_t host_model_columns(const host_column **cols);
 int host_csv_header(FILE *f, bool model);
 /* Writes one row (%.17g for every double so values round-trip), with the block-1 columns when m is not
  * NULL. Returns 0, or -1 on a write error. */
-int host_csv_row(FILE *f, const gustcue_frame_in *in, const gustcue_frame_out *out, int rc,
-                 const host_model_row *m);
+int host_csv_row(FILE *f, const gustcue_frame_in *in, const gustcue_frame_out *out, int rc, const host_model_row *m);
 
 /* ---- the --input SPEC (host_input.c) ---------------------------------------------------------- */
 
@@ -96,14 +96,14 @@ typedef enum host_term_kind {
  * when either changes). State x = (x1, x2): x1' = -lam x1 + n, x2' = -lam x2 + x1, w_G = c1 x1 + c2 x2. */
 typedef struct host_turb {
     double sigma_mps;
-    uint64_t rng;          /* splitmix64 state */
+    uint64_t rng; /* splitmix64 state */
     double x[2];
-    bool started;          /* the first frame outputs the initial (zero) state */
-    bool have_disc;        /* the discretisation below is valid for (disc_dt, disc_v) */
+    bool started;   /* the first frame outputs the initial (zero) state */
+    bool have_disc; /* the discretisation below is valid for (disc_dt, disc_v) */
     double disc_dt, disc_v;
-    double phi_d, phi_h;   /* e^{A dt} = phi_d [[1, 0], [phi_h, 1]] */
-    double l11, l21, l22;  /* Cholesky factor of the discrete process-noise covariance */
-    double c1, c2;         /* output row */
+    double phi_d, phi_h;  /* e^{A dt} = phi_d [[1, 0], [phi_h, 1]] */
+    double l11, l21, l22; /* Cholesky factor of the discrete process-noise covariance */
+    double c1, c2;        /* output row */
 } host_turb;
 
 typedef struct host_term {
@@ -123,7 +123,7 @@ typedef struct host_replay {
 } host_replay;
 
 typedef struct host_input {
-    char *spec;            /* the SPEC as given (for messages) */
+    char *spec; /* the SPEC as given (for messages) */
     host_term *terms;
     size_t nterms;
     bool has_replay;
@@ -175,8 +175,8 @@ typedef enum host_scenario_kind {
 
 typedef struct host_scenario {
     host_scenario_kind kind;
-    double amp;            /* gust-step: w_G, m/s; doublet: elevator, rad */
-    const char *text;      /* as given */
+    double amp;       /* gust-step: w_G, m/s; doublet: elevator, rad */
+    const char *text; /* as given */
 } host_scenario;
 
 /* Parses --scenario TEXT. Returns 0, or -1 with a message. */
@@ -192,13 +192,13 @@ typedef struct host_model {
     const char *path;
     gc_aircraft ac;
     gc_flight *fl;
-    gc_controls trim;          /* the trim controls (gc_flight_trim) */
+    gc_controls trim; /* the trim controls (gc_flight_trim) */
     double trim_alpha_rad, trim_residual;
-    double alt0_m, tas0_mps;   /* at t = 0 (the trim point) */
-    gc_controls ctl;           /* the latest frame's controls */
-    double gust_B[6];          /* the latest frame's T1 */
-    gc_flight_out out;         /* the latest outputs (before frame 0: the trim point in still air) */
-    int fail_rc;               /* the CVODE flag of a failed step, or 0 */
+    double alt0_m, tas0_mps; /* at t = 0 (the trim point) */
+    gc_controls ctl;         /* the latest frame's controls */
+    double gust_B[6];        /* the latest frame's T1 */
+    gc_flight_out out;       /* the latest outputs (before frame 0: the trim point in still air) */
+    int fail_rc;             /* the CVODE flag of a failed step, or 0 */
 } host_model;
 
 /* Loads the aircraft file and creates block 1 (trimmed at the file's condition). Returns 0; -1 when

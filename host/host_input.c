@@ -236,7 +236,7 @@ static int replay_load(host_replay *rp, const char *path, double rate_hz, char *
     size_t cap = 0;
     ssize_t len;
     size_t lineno = 0;
-    int *map = NULL;         /* header column -> input column index, COL_FLAGS or COL_IGNORED */
+    int *map = NULL; /* header column -> input column index, COL_FLAGS or COL_IGNORED */
     char **fields = NULL;
     size_t nhdr = 0, rows_cap = 0;
     int t_col = -1;
@@ -272,8 +272,7 @@ static int replay_load(host_replay *rp, const char *path, double rate_hz, char *
             continue;
         for (size_t j = 0; j < i; j++)
             if (map[j] == map[i]) {
-                gc_errf(err, err_len, "replay:%s: line %zu: column '%s' appears twice", path, lineno,
-                     fields[i]);
+                gc_errf(err, err_len, "replay:%s: line %zu: column '%s' appears twice", path, lineno, fields[i]);
                 goto out;
             }
         if (map[i] >= 0 && strcmp(cols[map[i]].name, "t_s") == 0)
@@ -287,7 +286,7 @@ static int replay_load(host_replay *rp, const char *path, double rate_hz, char *
         size_t nf = split_csv(line, fields, nhdr);
         if (nf != nhdr) {
             gc_errf(err, err_len, "replay:%s: line %zu: %zu field%s, the header has %zu", path, lineno, nf,
-                 nf == 1 ? "" : "s", nhdr);
+                    nf == 1 ? "" : "s", nhdr);
             goto out;
         }
         if (rp->n == rows_cap) {
@@ -304,7 +303,7 @@ static int replay_load(host_replay *rp, const char *path, double rate_hz, char *
         double t = (double)rp->n / rate_hz;
         if (t_col >= 0 && !parse_double_any(fields[t_col], &t)) {
             gc_errf(err, err_len, "replay:%s: line %zu: column 't_s': '%s' is not a number", path, lineno,
-                 fields[t_col]);
+                    fields[t_col]);
             goto out;
         }
         double dt = 1.0 / rate_hz;
@@ -317,8 +316,10 @@ static int replay_load(host_replay *rp, const char *path, double rate_hz, char *
             if (map[i] == COL_FLAGS) {
                 uint64_t fl;
                 if (!host_parse_u64(fields[i], &fl) || fl > UINT32_MAX) {
-                    gc_errf(err, err_len, "replay:%s: line %zu: column 'flags': '%s' is not an unsigned "
-                         "32-bit integer", path, lineno, fields[i]);
+                    gc_errf(err, err_len,
+                            "replay:%s: line %zu: column 'flags': '%s' is not an unsigned "
+                            "32-bit integer",
+                            path, lineno, fields[i]);
                     goto out;
                 }
                 in->flags = (uint32_t)fl;
@@ -326,8 +327,8 @@ static int replay_load(host_replay *rp, const char *path, double rate_hz, char *
             }
             double v;
             if (!parse_double_any(fields[i], &v)) {
-                gc_errf(err, err_len, "replay:%s: line %zu: column '%s': '%s' is not a number", path,
-                     lineno, cols[map[i]].name, fields[i]);
+                gc_errf(err, err_len, "replay:%s: line %zu: column '%s': '%s' is not a number", path, lineno,
+                        cols[map[i]].name, fields[i]);
                 goto out;
             }
             memcpy((unsigned char *)in + cols[map[i]].offset, &v, sizeof v);
@@ -358,14 +359,15 @@ typedef struct axis_name {
     size_t offset;
 } axis_name;
 
-#define AXIS(name, member) { name, offsetof(gustcue_frame_in, member) }
+#define AXIS(name, member)                       \
+    {                                            \
+        name, offsetof(gustcue_frame_in, member) \
+    }
 static const axis_name axes[] = {
-    AXIS("fx", f_pilot_B[0]), AXIS("fy", f_pilot_B[1]), AXIS("fz", f_pilot_B[2]),
-    AXIS("p", omega_B[0]), AXIS("q", omega_B[1]), AXIS("r", omega_B[2]),
-    AXIS("phi", euler[0]), AXIS("theta", euler[1]), AXIS("psi", euler[2]),
-    AXIS("ug", host_gust_B[0]), AXIS("vg", host_gust_B[1]), AXIS("wg", host_gust_B[2]),
-    AXIS("pg", host_gust_B[3]), AXIS("qg", host_gust_B[4]), AXIS("rg", host_gust_B[5]),
-    AXIS("tas", tas_mps),
+    AXIS("fx", f_pilot_B[0]),   AXIS("fy", f_pilot_B[1]),   AXIS("fz", f_pilot_B[2]),   AXIS("p", omega_B[0]),
+    AXIS("q", omega_B[1]),      AXIS("r", omega_B[2]),      AXIS("phi", euler[0]),      AXIS("theta", euler[1]),
+    AXIS("psi", euler[2]),      AXIS("ug", host_gust_B[0]), AXIS("vg", host_gust_B[1]), AXIS("wg", host_gust_B[2]),
+    AXIS("pg", host_gust_B[3]), AXIS("qg", host_gust_B[4]), AXIS("rg", host_gust_B[5]), AXIS("tas", tas_mps),
 };
 #define AXIS_LIST "fx fy fz p q r phi theta psi ug vg wg pg qg rg tas"
 #define TERM_LIST "level, step, sine, turb, replay, pause, reset, ground"
@@ -412,8 +414,8 @@ static int parse_term(host_input *hi, host_term *t, const char *term, size_t idx
     }
     const char *name = f[0];
     size_t nargs = nf - 1;
-    double *nums[4] = { NULL, NULL, NULL, NULL };
-    const char *num_names[4] = { NULL, NULL, NULL, NULL };
+    double *nums[4] = {NULL, NULL, NULL, NULL};
+    const char *num_names[4] = {NULL, NULL, NULL, NULL};
     size_t first_num = 1, min_args, max_args;
     const char *usage;
 
@@ -459,12 +461,12 @@ static int parse_term(host_input *hi, host_term *t, const char *term, size_t idx
         min_args = max_args = 1;
         nums[0] = &t->t0, num_names[0] = "T0_S";
     } else {
-        return gc_errf(err, err_len, "--input: term %zu '%s': unknown term '%s' (expected one of " TERM_LIST ")",
-                    idx, term, name);
+        return gc_errf(err, err_len, "--input: term %zu '%s': unknown term '%s' (expected one of " TERM_LIST ")", idx,
+                       term, name);
     }
     if (nargs < min_args || nargs > max_args)
-        return gc_errf(err, err_len, "--input: term %zu '%s': expected %s (%zu field%s given after '%s')",
-                    idx, term, usage, nargs, nargs == 1 ? "" : "s", name);
+        return gc_errf(err, err_len, "--input: term %zu '%s': expected %s (%zu field%s given after '%s')", idx, term,
+                       usage, nargs, nargs == 1 ? "" : "s", name);
 
     if (t->kind == HOST_TERM_STEP || t->kind == HOST_TERM_SINE) {
         size_t a;
@@ -473,7 +475,7 @@ static int parse_term(host_input *hi, host_term *t, const char *term, size_t idx
                 break;
         if (a == sizeof axes / sizeof axes[0])
             return gc_errf(err, err_len, "--input: term %zu '%s': unknown AXIS '%s' (expected one of " AXIS_LIST ")",
-                        idx, term, f[1]);
+                           idx, term, f[1]);
         t->offset = axes[a].offset;
     }
     for (size_t i = first_num; i <= nargs; i++) {
@@ -482,14 +484,16 @@ static int parse_term(host_input *hi, host_term *t, const char *term, size_t idx
         if (t->kind == HOST_TERM_TURB && i == 2) {
             uint64_t seed;
             if (!host_parse_u64(f[i], &seed))
-                return gc_errf(err, err_len, "--input: term %zu '%s': SEED '%s' is not an unsigned 64-bit "
-                            "decimal integer", idx, term, f[i]);
+                return gc_errf(err, err_len,
+                               "--input: term %zu '%s': SEED '%s' is not an unsigned 64-bit "
+                               "decimal integer",
+                               idx, term, f[i]);
             t->turb.rng = seed;
             continue;
         }
         if (!host_parse_double(f[i], dst))
-            return gc_errf(err, err_len, "--input: term %zu '%s': %s '%s' is not a finite number", idx, term,
-                        what, f[i]);
+            return gc_errf(err, err_len, "--input: term %zu '%s': %s '%s' is not a finite number", idx, term, what,
+                           f[i]);
     }
     if (t->kind == HOST_TERM_TURB) {
         if (t->amp < 0.0)
@@ -535,8 +539,8 @@ int host_input_parse(host_input *hi, const char *spec, double rate_hz, char *err
         if (*start == '\0')
             rv = gc_errf(err, err_len, "--input: term %zu is empty in '%s'", i + 1, spec);
         else if (*start == '+' || (end > start && end[-1] == '+'))
-            rv = gc_errf(err, err_len, "--input: term %zu '%s': stray '+' (terms are joined by single '+')",
-                      i + 1, start);
+            rv = gc_errf(err, err_len, "--input: term %zu '%s': stray '+' (terms are joined by single '+')", i + 1,
+                         start);
         else
             rv = parse_term(hi, &hi->terms[i], start, i + 1, err, err_len);
         hi->terms[i].text_off = (size_t)(start - buf);
@@ -647,25 +651,30 @@ int host_input_check_model(const host_input *hi, bool allow_gust, const char *wh
         const char *text = hi->spec + tm->text_off;
         switch (tm->kind) {
         case HOST_TERM_REPLAY:
-            return gc_errf(err, err_len, "--input: term %zu '%.*s': a replay term cannot be used with --aircraft "
-                        "(the flight model supplies the frames; replay a run without --aircraft)", i + 1, len,
-                        text);
+            return gc_errf(err, err_len,
+                           "--input: term %zu '%.*s': a replay term cannot be used with --aircraft "
+                           "(the flight model supplies the frames; replay a run without --aircraft)",
+                           i + 1, len, text);
         case HOST_TERM_STEP:
         case HOST_TERM_SINE:
             if (!is_gust_offset(tm->offset))
-                return gc_errf(err, err_len, "--input: term %zu '%.*s': with --aircraft the flight model supplies "
-                            "f_pilot_B, omega_B, euler and tas_mps; only gust terms (turb, ug vg wg pg qg rg) "
-                            "and flag terms (pause, reset, ground) can be added", i + 1, len, text);
+                return gc_errf(err, err_len,
+                               "--input: term %zu '%.*s': with --aircraft the flight model supplies "
+                               "f_pilot_B, omega_B, euler and tas_mps; only gust terms (turb, ug vg wg pg qg rg) "
+                               "and flag terms (pause, reset, ground) can be added",
+                               i + 1, len, text);
             if (!allow_gust)
-                return gc_errf(err, err_len, "--input: term %zu '%.*s': %s defines the host's gusts itself; "
-                            "gust terms cannot be added (only flag terms: pause, reset, ground)", i + 1, len,
-                            text, why);
+                return gc_errf(err, err_len,
+                               "--input: term %zu '%.*s': %s defines the host's gusts itself; "
+                               "gust terms cannot be added (only flag terms: pause, reset, ground)",
+                               i + 1, len, text, why);
             break;
         case HOST_TERM_TURB:
             if (!allow_gust)
-                return gc_errf(err, err_len, "--input: term %zu '%.*s': %s defines the host's gusts itself; "
-                            "gust terms cannot be added (only flag terms: pause, reset, ground)", i + 1, len,
-                            text, why);
+                return gc_errf(err, err_len,
+                               "--input: term %zu '%.*s': %s defines the host's gusts itself; "
+                               "gust terms cannot be added (only flag terms: pause, reset, ground)",
+                               i + 1, len, text, why);
             break;
         case HOST_TERM_LEVEL:
         case HOST_TERM_PAUSE:

@@ -32,11 +32,15 @@ int host_scenario_parse(host_scenario *s, const char *text, char *err, size_t er
         s->kind = HOST_SCENARIO_GUST_STEP;
         const char *w = text[9] == ':' ? text + 10 : NULL;
         if (w == NULL || *w == '\0')
-            return gc_errf(err, err_len, "--scenario '%s': expected gust-step:W_MPS (the step's vertical gust, "
-                        "m/s, w_G > 0 a downdraft)", text);
+            return gc_errf(err, err_len,
+                           "--scenario '%s': expected gust-step:W_MPS (the step's vertical gust, "
+                           "m/s, w_G > 0 a downdraft)",
+                           text);
         if (!host_parse_double(w, &s->amp) || fabs(s->amp) > HOST_GUST_STEP_MAX_MPS)
-            return gc_errf(err, err_len, "--scenario '%s': W_MPS '%s' is not a gust in m/s (a finite number, "
-                        "|W| <= %g)", text, w, HOST_GUST_STEP_MAX_MPS);
+            return gc_errf(err, err_len,
+                           "--scenario '%s': W_MPS '%s' is not a gust in m/s (a finite number, "
+                           "|W| <= %g)",
+                           text, w, HOST_GUST_STEP_MAX_MPS);
         return 0;
     }
     if (strcmp(text, "pilot-doublet") == 0 || strncmp(text, "pilot-doublet:", 14) == 0) {
@@ -45,14 +49,18 @@ int host_scenario_parse(host_scenario *s, const char *text, char *err, size_t er
         if (text[13] == ':') {
             const char *a = text + 14;
             if (!host_parse_double(a, &deg) || fabs(deg) > HOST_DOUBLET_MAX_DEG)
-                return gc_errf(err, err_len, "--scenario '%s': AMP_DEG '%s' is not an elevator amplitude in "
-                            "degrees (a finite number, |AMP| <= %g)", text, a, HOST_DOUBLET_MAX_DEG);
+                return gc_errf(err, err_len,
+                               "--scenario '%s': AMP_DEG '%s' is not an elevator amplitude in "
+                               "degrees (a finite number, |AMP| <= %g)",
+                               text, a, HOST_DOUBLET_MAX_DEG);
         }
         s->amp = deg * (M_PI / 180.0);
         return 0;
     }
-    return gc_errf(err, err_len, "--scenario '%s': unknown scenario (expected level, gust-step:W_MPS or "
-                "pilot-doublet[:AMP_DEG])", text);
+    return gc_errf(err, err_len,
+                   "--scenario '%s': unknown scenario (expected level, gust-step:W_MPS or "
+                   "pilot-doublet[:AMP_DEG])",
+                   text);
 }
 
 void host_scenario_gust(const host_scenario *s, double t_s, double gust_B[6])

@@ -236,13 +236,12 @@ static inline size_t heap_in_use(void)
  * dlopen()ed plugin reaches). Returns 0 unless malloc, calloc, realloc and free all are. */
 static inline int report_interposition(void)
 {
-    static const char *const names[] = {"malloc", "calloc", "realloc", "free", "posix_memalign",
-                                        "aligned_alloc", "memalign", "valloc", "pvalloc", "reallocarray"};
+    static const char *const names[] = {"malloc",        "calloc",   "realloc", "free",    "posix_memalign",
+                                        "aligned_alloc", "memalign", "valloc",  "pvalloc", "reallocarray"};
     void (*const ours[])(void) = {
-        (void (*)(void))malloc,         (void (*)(void))calloc,        (void (*)(void))realloc,
-        (void (*)(void))free,           (void (*)(void))posix_memalign, (void (*)(void))aligned_alloc,
-        (void (*)(void))memalign,       (void (*)(void))valloc,        (void (*)(void))pvalloc,
-        (void (*)(void))reallocarray,
+        (void (*)(void))malloc,         (void (*)(void))calloc,        (void (*)(void))realloc,  (void (*)(void))free,
+        (void (*)(void))posix_memalign, (void (*)(void))aligned_alloc, (void (*)(void))memalign, (void (*)(void))valloc,
+        (void (*)(void))pvalloc,        (void (*)(void))reallocarray,
     };
     _Static_assert(sizeof names / sizeof names[0] == sizeof ours / sizeof ours[0], "one per name");
     void *self = dlopen(NULL, RTLD_NOW); /* the main program: dlsym searches the global scope */
@@ -280,7 +279,7 @@ static inline int report_interposition(void)
  * inside a shared library) are 4 allocations; 3 frees, and one more under ASan, whose realloc always
  * moves the block and so frees the old one. */
 #define COUNTING_CONTROL_ALLOCS 4ul
-#define COUNTING_CONTROL_FREES (GC_ASAN ? 4ul : 3ul)
+#define COUNTING_CONTROL_FREES  (GC_ASAN ? 4ul : 3ul)
 
 /* Makes a known set of heap calls with counting on, and one malloc/free pair with counting off (which
  * must not count), and returns what the counter saw: {COUNTING_CONTROL_ALLOCS, COUNTING_CONTROL_FREES}

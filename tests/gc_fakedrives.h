@@ -38,16 +38,16 @@
 #include "drives/gc_coframe.h"
 #include "drives/gc_cia402.h"
 
-#define GC_FAKEDRIVES_N 6      /* drives */
-#define GC_FAKEDRIVES_OD 24    /* object dictionary entries per drive */
-#define GC_FAKEDRIVES_LOG 64   /* frames of the master's kept in the log ring */
+#define GC_FAKEDRIVES_N   6  /* drives */
+#define GC_FAKEDRIVES_OD  24 /* object dictionary entries per drive */
+#define GC_FAKEDRIVES_LOG 64 /* frames of the master's kept in the log ring */
 
 /* SDO abort codes the server sends */
-#define GC_FAKEDRIVES_ABORT_RANGE 0x06090030u     /* value range exceeded (gc_fakedrives_sdo_abort) */
+#define GC_FAKEDRIVES_ABORT_RANGE     0x06090030u /* value range exceeded (gc_fakedrives_sdo_abort) */
 #define GC_FAKEDRIVES_ABORT_NO_OBJECT 0x06020000u /* object does not exist */
-#define GC_FAKEDRIVES_ABORT_SIZE 0x06070010u      /* data type / length does not match */
+#define GC_FAKEDRIVES_ABORT_SIZE      0x06070010u /* data type / length does not match */
 #define GC_FAKEDRIVES_ABORT_READ_ONLY 0x06010002u /* attempt to write a read-only object */
-#define GC_FAKEDRIVES_ABORT_COMMAND 0x05040001u   /* command specifier not valid */
+#define GC_FAKEDRIVES_ABORT_COMMAND   0x05040001u /* command specifier not valid */
 
 typedef struct gc_fakedrive_od {
     uint16_t index;
@@ -56,55 +56,55 @@ typedef struct gc_fakedrive_od {
 } gc_fakedrive_od;
 
 typedef struct gc_fakedrive {
-    uint8_t id;                       /* node id 1..127 */
-    uint8_t present;                  /* 0: unplugged, hears and sends nothing */
+    uint8_t id;      /* node id 1..127 */
+    uint8_t present; /* 0: unplugged, hears and sends nothing */
     gc_fakedrive_od od[GC_FAKEDRIVES_OD];
     int n_od;
-    uint8_t nmt;                      /* NMT (heartbeat) state GC_CO_HB_* */
-    gc_cia402_state s;                /* CiA 402 device state */
-    uint16_t prev_cw;                 /* controlword last applied (for the fault-reset edge) */
-    uint16_t cw;                      /* controlword of the RPDO1 pending until SYNC */
-    int32_t target_counts;            /* last target position received, counts */
-    int have_rpdo;                    /* an RPDO1 arrived since the last SYNC */
-    int32_t pos_counts;               /* position actual, counts */
-    uint64_t last_hb_us;              /* time of the last heartbeat sent, us (0 = never) */
-    uint64_t rpdo1_frames;            /* RPDO1 frames received */
+    uint8_t nmt;           /* NMT (heartbeat) state GC_CO_HB_* */
+    gc_cia402_state s;     /* CiA 402 device state */
+    uint16_t prev_cw;      /* controlword last applied (for the fault-reset edge) */
+    uint16_t cw;           /* controlword of the RPDO1 pending until SYNC */
+    int32_t target_counts; /* last target position received, counts */
+    int have_rpdo;         /* an RPDO1 arrived since the last SYNC */
+    int32_t pos_counts;    /* position actual, counts */
+    uint64_t last_hb_us;   /* time of the last heartbeat sent, us (0 = never) */
+    uint64_t rpdo1_frames; /* RPDO1 frames received */
     /* fault injection */
-    int hb_silent;                    /* sends no heartbeats */
-    int fault;                        /* the fault condition is present: statusword shows fault */
-    int emcy_active;                  /* a non-zero EMCY was sent: an EMCY 0x0000 follows the reset */
-    int stuck;                        /* does not follow the target */
-    int follow_bit13;                 /* reports a CSP following error (statusword bit 13) */
-    int32_t lag_counts;               /* > 0: moves at most this many counts per SYNC (0 = exact) */
-    int plain_status;                 /* statusword without bits 4, 9 and 12 (a minimal CiA 402 drive) */
-    int local_control;                /* ignores the controlword (local mode: statusword bit 9 clear) */
-    uint64_t fault_resets;            /* rising edges of controlword bit 7 received */
-    uint16_t abort_index;             /* non-zero: SDO access to abort_index:abort_sub aborts */
+    int hb_silent;         /* sends no heartbeats */
+    int fault;             /* the fault condition is present: statusword shows fault */
+    int emcy_active;       /* a non-zero EMCY was sent: an EMCY 0x0000 follows the reset */
+    int stuck;             /* does not follow the target */
+    int follow_bit13;      /* reports a CSP following error (statusword bit 13) */
+    int32_t lag_counts;    /* > 0: moves at most this many counts per SYNC (0 = exact) */
+    int plain_status;      /* statusword without bits 4, 9 and 12 (a minimal CiA 402 drive) */
+    int local_control;     /* ignores the controlword (local mode: statusword bit 9 clear) */
+    uint64_t fault_resets; /* rising edges of controlword bit 7 received */
+    uint16_t abort_index;  /* non-zero: SDO access to abort_index:abort_sub aborts */
     uint8_t abort_sub;
 } gc_fakedrive;
 
 typedef struct gc_fakedrives {
-    gc_can_fake fk;                   /* the master's transport is &fk.tp */
+    gc_can_fake fk; /* the master's transport is &fk.tp */
     gc_fakedrive d[GC_FAKEDRIVES_N];
     uint8_t ids[GC_FAKEDRIVES_N];
-    uint16_t hb_default_ms;           /* 0x1017 at power-on and after reset communication, ms (0 = none) */
-    uint64_t now_us;                  /* time of the last react, us */
+    uint16_t hb_default_ms; /* 0x1017 at power-on and after reset communication, ms (0 = none) */
+    uint64_t now_us;        /* time of the last react, us */
     /* counters */
-    uint64_t reacts;                  /* gc_fakedrives_react calls */
-    uint64_t frames_taken;            /* frames the master sent, taken by react */
-    uint64_t frames_injected;         /* frames put into the master's receive ring */
-    uint64_t inject_failed;           /* frames lost to a full receive ring */
-    uint64_t sync_frames;             /* SYNC frames seen */
+    uint64_t reacts;                       /* gc_fakedrives_react calls */
+    uint64_t frames_taken;                 /* frames the master sent, taken by react */
+    uint64_t frames_injected;              /* frames put into the master's receive ring */
+    uint64_t inject_failed;                /* frames lost to a full receive ring */
+    uint64_t sync_frames;                  /* SYNC frames seen */
     uint64_t nmt_frames, nmt_start_frames; /* NMT commands seen, and of those NMT start */
-    uint64_t sdo_requests;            /* SDO requests addressed to a present drive (client aborts too) */
-    uint64_t sdo_aborts;              /* SDO aborts the drives sent */
-    uint64_t unexpected;              /* frames a real drive would not accept (bad DLC, size, command) */
-    const char *problem;              /* what the last unexpected frame was, "" if none */
+    uint64_t sdo_requests;                 /* SDO requests addressed to a present drive (client aborts too) */
+    uint64_t sdo_aborts;                   /* SDO aborts the drives sent */
+    uint64_t unexpected;                   /* frames a real drive would not accept (bad DLC, size, command) */
+    const char *problem;                   /* what the last unexpected frame was, "" if none */
     /* the log of the master's frames: a ring of the last GC_FAKEDRIVES_LOG, frame k (0-based, of all
      * frames_taken) at log[k % GC_FAKEDRIVES_LOG] */
     gc_can_frame log[GC_FAKEDRIVES_LOG];
-    uint64_t last_first;              /* index (of all frames_taken) of the first frame of the last react */
-    unsigned last_n;                  /* frames taken by the last react */
+    uint64_t last_first; /* index (of all frames_taken) of the first frame of the last react */
+    unsigned last_n;     /* frames taken by the last react */
 } gc_fakedrives;
 
 /* ---- internals ---- */
@@ -132,24 +132,24 @@ static inline gc_fakedrive_od *gc_fd_od_find(gc_fakedrive *d, uint16_t index, ui
 static inline void gc_fd_od_defaults(gc_fakedrive *d, uint16_t hb_default_ms)
 {
     d->n_od = 0;
-    gc_fd_od_add(d, 0x6060, 0, 1, 0);      /* modes of operation: none */
-    gc_fd_od_add(d, 0x60C2, 1, 1, 1);      /* interpolation period value */
-    gc_fd_od_add(d, 0x60C2, 2, 1, 0xFD);   /* interpolation period index, 10^-3 s */
-    gc_fd_od_add(d, 0x1006, 0, 4, 0);      /* communication cycle period, us */
+    gc_fd_od_add(d, 0x6060, 0, 1, 0);             /* modes of operation: none */
+    gc_fd_od_add(d, 0x60C2, 1, 1, 1);             /* interpolation period value */
+    gc_fd_od_add(d, 0x60C2, 2, 1, 0xFD);          /* interpolation period index, 10^-3 s */
+    gc_fd_od_add(d, 0x1006, 0, 4, 0);             /* communication cycle period, us */
     gc_fd_od_add(d, 0x1017, 0, 2, hb_default_ms); /* producer heartbeat time, ms */
-    gc_fd_od_add(d, 0x1600, 0, 1, 2);      /* RPDO1 mapping: 2 entries */
-    gc_fd_od_add(d, 0x1600, 1, 4, 0x60400010u); /* controlword, 16 bit */
-    gc_fd_od_add(d, 0x1600, 2, 4, 0x607A0020u); /* target position, 32 bit */
+    gc_fd_od_add(d, 0x1600, 0, 1, 2);             /* RPDO1 mapping: 2 entries */
+    gc_fd_od_add(d, 0x1600, 1, 4, 0x60400010u);   /* controlword, 16 bit */
+    gc_fd_od_add(d, 0x1600, 2, 4, 0x607A0020u);   /* target position, 32 bit */
     gc_fd_od_add(d, 0x1400, 1, 4, 0x200u + d->id);
-    gc_fd_od_add(d, 0x1400, 2, 1, 1);      /* synchronous */
+    gc_fd_od_add(d, 0x1400, 2, 1, 1); /* synchronous */
     gc_fd_od_add(d, 0x1A00, 0, 1, 2);
-    gc_fd_od_add(d, 0x1A00, 1, 4, 0x60410010u); /* statusword, 16 bit */
-    gc_fd_od_add(d, 0x1A00, 2, 4, 0x60640020u); /* position actual, 32 bit */
+    gc_fd_od_add(d, 0x1A00, 1, 4, 0x60410010u);         /* statusword, 16 bit */
+    gc_fd_od_add(d, 0x1A00, 2, 4, 0x60640020u);         /* position actual, 32 bit */
     gc_fd_od_add(d, 0x1800, 1, 4, 0x40000180u + d->id); /* bit 30: no RTR */
-    gc_fd_od_add(d, 0x1800, 2, 1, 1);      /* every SYNC */
-    gc_fd_od_add(d, 0x607D, 1, 4, 0x80000000u); /* software position limit min, counts (INT32_MIN: none) */
-    gc_fd_od_add(d, 0x607D, 2, 4, 0x7FFFFFFFu); /* software position limit max, counts */
-    gc_fd_od_add(d, 0x6065, 0, 4, 0);      /* following error window, counts (0: off) */
+    gc_fd_od_add(d, 0x1800, 2, 1, 1);                   /* every SYNC */
+    gc_fd_od_add(d, 0x607D, 1, 4, 0x80000000u);         /* software position limit min, counts (INT32_MIN: none) */
+    gc_fd_od_add(d, 0x607D, 2, 4, 0x7FFFFFFFu);         /* software position limit max, counts */
+    gc_fd_od_add(d, 0x6065, 0, 4, 0);                   /* following error window, counts (0: off) */
 }
 
 static inline uint16_t gc_fd_statusword(const gc_fakedrive *d)
@@ -158,18 +158,31 @@ static inline uint16_t gc_fd_statusword(const gc_fakedrive *d)
         return 0x0208; /* remote + fault */
     uint16_t sw = GC_402_SW_REMOTE;
     switch (d->s) {
-    case GC_402_SWITCH_ON_DISABLED: sw |= 0x40; break;
-    case GC_402_READY_TO_SWITCH_ON: sw |= 0x21; break;
-    case GC_402_SWITCHED_ON: sw |= 0x23 | GC_402_SW_VOLTAGE_ENABLED; break;
-    case GC_402_OPERATION_ENABLED: sw |= 0x27 | GC_402_SW_VOLTAGE_ENABLED | GC_402_SW_CSP_FOLLOWING; break;
-    case GC_402_QUICK_STOP_ACTIVE: sw |= 0x07 | GC_402_SW_VOLTAGE_ENABLED; break;
-    case GC_402_FAULT: sw |= 0x08; break;
-    default: break;
+    case GC_402_SWITCH_ON_DISABLED:
+        sw |= 0x40;
+        break;
+    case GC_402_READY_TO_SWITCH_ON:
+        sw |= 0x21;
+        break;
+    case GC_402_SWITCHED_ON:
+        sw |= 0x23 | GC_402_SW_VOLTAGE_ENABLED;
+        break;
+    case GC_402_OPERATION_ENABLED:
+        sw |= 0x27 | GC_402_SW_VOLTAGE_ENABLED | GC_402_SW_CSP_FOLLOWING;
+        break;
+    case GC_402_QUICK_STOP_ACTIVE:
+        sw |= 0x07 | GC_402_SW_VOLTAGE_ENABLED;
+        break;
+    case GC_402_FAULT:
+        sw |= 0x08;
+        break;
+    default:
+        break;
     }
     if (d->follow_bit13 && d->s == GC_402_OPERATION_ENABLED)
         sw |= GC_402_SW_CSP_FOLLOW_ERR;
     if (d->plain_status)
-        sw &= (uint16_t)~(GC_402_SW_VOLTAGE_ENABLED | GC_402_SW_REMOTE | GC_402_SW_CSP_FOLLOWING);
+        sw &= (uint16_t) ~(GC_402_SW_VOLTAGE_ENABLED | GC_402_SW_REMOTE | GC_402_SW_CSP_FOLLOWING);
     if (d->local_control)
         sw &= (uint16_t)~GC_402_SW_REMOTE;
     return sw;
@@ -279,7 +292,8 @@ static inline void gc_fd_apply_cw(gc_fakedrives *b, gc_fakedrive *d, uint16_t cw
         else if (c == 0x06)
             d->s = GC_402_READY_TO_SWITCH_ON;
         break;
-    default: break;
+    default:
+        break;
     }
 }
 
@@ -316,14 +330,20 @@ static inline void gc_fd_sync(gc_fakedrives *b, gc_fakedrive *d)
     }
     const uint16_t sw = gc_fd_statusword(d);
     const uint32_t p = (uint32_t)d->pos_counts;
-    const uint8_t t[6] = {(uint8_t)sw, (uint8_t)(sw >> 8), (uint8_t)p, (uint8_t)(p >> 8), (uint8_t)(p >> 16),
-                          (uint8_t)(p >> 24)};
+    const uint8_t t[6] = {(uint8_t)sw,       (uint8_t)(sw >> 8), (uint8_t)p,
+                          (uint8_t)(p >> 8), (uint8_t)(p >> 16), (uint8_t)(p >> 24)};
     gc_fd_send(b, (uint16_t)(GC_CO_COB_TPDO1 + d->id), 6, t);
 }
 
 static inline void gc_fd_sdo_abort_frame(gc_fakedrives *b, gc_fakedrive *d, const uint8_t *req, uint32_t code)
 {
-    const uint8_t r[8] = {0x80, req[1], req[2], req[3], (uint8_t)code, (uint8_t)(code >> 8), (uint8_t)(code >> 16),
+    const uint8_t r[8] = {0x80,
+                          req[1],
+                          req[2],
+                          req[3],
+                          (uint8_t)code,
+                          (uint8_t)(code >> 8),
+                          (uint8_t)(code >> 16),
                           (uint8_t)(code >> 24)};
     gc_fd_send(b, (uint16_t)(GC_CO_COB_SDO_RESP + d->id), 8, r);
     b->sdo_aborts++;
@@ -431,10 +451,18 @@ static inline void gc_fd_nmt(gc_fakedrives *b, const gc_can_frame *f)
             gc_fd_heartbeat(b, d, GC_CO_HB_BOOTUP);
             break;
         }
-        case GC_CO_NMT_START: d->nmt = GC_CO_HB_OPERATIONAL; break;
-        case GC_CO_NMT_STOP: d->nmt = GC_CO_HB_STOPPED; break;
-        case GC_CO_NMT_PREOP: d->nmt = GC_CO_HB_PREOP; break;
-        default: gc_fd_unexpected(b, "unknown NMT command"); break;
+        case GC_CO_NMT_START:
+            d->nmt = GC_CO_HB_OPERATIONAL;
+            break;
+        case GC_CO_NMT_STOP:
+            d->nmt = GC_CO_HB_STOPPED;
+            break;
+        case GC_CO_NMT_PREOP:
+            d->nmt = GC_CO_HB_PREOP;
+            break;
+        default:
+            gc_fd_unexpected(b, "unknown NMT command");
+            break;
         }
     }
 }
@@ -445,7 +473,9 @@ static inline void gc_fd_frame(gc_fakedrives *b, const gc_can_frame *f)
     const gc_co_kind kind = gc_co_classify(f, &node);
     gc_fakedrive *d = NULL;
     switch (kind) {
-    case GC_CO_NMT: gc_fd_nmt(b, f); break;
+    case GC_CO_NMT:
+        gc_fd_nmt(b, f);
+        break;
     case GC_CO_SYNC:
         b->sync_frames++;
         for (int i = 0; i < GC_FAKEDRIVES_N; i++)
@@ -473,7 +503,9 @@ static inline void gc_fd_frame(gc_fakedrives *b, const gc_can_frame *f)
         if (d->nmt == GC_CO_HB_PREOP || d->nmt == GC_CO_HB_OPERATIONAL)
             gc_fd_sdo(b, d, f);
         break;
-    default: gc_fd_unexpected(b, "a frame no master sends to drives"); break;
+    default:
+        gc_fd_unexpected(b, "a frame no master sends to drives");
+        break;
     }
 }
 
@@ -513,7 +545,10 @@ static inline int gc_fakedrives_init(gc_fakedrives *b, const uint8_t ids[GC_FAKE
     return 0;
 }
 
-static inline gc_can_transport *gc_fakedrives_transport(gc_fakedrives *b) { return &b->fk.tp; }
+static inline gc_can_transport *gc_fakedrives_transport(gc_fakedrives *b)
+{
+    return &b->fk.tp;
+}
 
 /* Takes every frame the master sent since the last call (logged) and answers it; then the heartbeats
  * that are due. now_us: monotonic time, us. */
@@ -567,7 +602,10 @@ static inline void gc_fakedrives_set_hb_default(gc_fakedrives *b, uint16_t hb_ms
 
 /* ---- fault injection on drive i (0..5); an i out of range is ignored ---- */
 
-static inline int gc_fd_ok(int i) { return i >= 0 && i < GC_FAKEDRIVES_N; }
+static inline int gc_fd_ok(int i)
+{
+    return i >= 0 && i < GC_FAKEDRIVES_N;
+}
 
 static inline void gc_fakedrives_stop_heartbeat(gc_fakedrives *b, int i)
 {
@@ -671,12 +709,30 @@ static inline void gc_fakedrives_local_control(gc_fakedrives *b, int i, int loca
 
 /* ---- observation ---- */
 
-static inline gc_cia402_state gc_fakedrives_state(const gc_fakedrives *b, int i) { return b->d[i].s; }
-static inline uint8_t gc_fakedrives_nmt(const gc_fakedrives *b, int i) { return b->d[i].nmt; }
-static inline int32_t gc_fakedrives_pos(const gc_fakedrives *b, int i) { return b->d[i].pos_counts; }
-static inline int32_t gc_fakedrives_target(const gc_fakedrives *b, int i) { return b->d[i].target_counts; }
-static inline uint64_t gc_fakedrives_rpdo1_frames(const gc_fakedrives *b, int i) { return b->d[i].rpdo1_frames; }
-static inline uint16_t gc_fakedrives_statusword(const gc_fakedrives *b, int i) { return gc_fd_statusword(&b->d[i]); }
+static inline gc_cia402_state gc_fakedrives_state(const gc_fakedrives *b, int i)
+{
+    return b->d[i].s;
+}
+static inline uint8_t gc_fakedrives_nmt(const gc_fakedrives *b, int i)
+{
+    return b->d[i].nmt;
+}
+static inline int32_t gc_fakedrives_pos(const gc_fakedrives *b, int i)
+{
+    return b->d[i].pos_counts;
+}
+static inline int32_t gc_fakedrives_target(const gc_fakedrives *b, int i)
+{
+    return b->d[i].target_counts;
+}
+static inline uint64_t gc_fakedrives_rpdo1_frames(const gc_fakedrives *b, int i)
+{
+    return b->d[i].rpdo1_frames;
+}
+static inline uint16_t gc_fakedrives_statusword(const gc_fakedrives *b, int i)
+{
+    return gc_fd_statusword(&b->d[i]);
+}
 
 /* Object index:sub of drive i into *value: 0, or -ENOENT when the drive has no such object. */
 static inline int gc_fakedrives_od_get(gc_fakedrives *b, int i, uint16_t index, uint8_t sub, uint32_t *value)

@@ -10,18 +10,17 @@
 
 /* Fails with both values printed when |a - b| > tol, or when either is NaN (tol 0: exactly equal). For
  * cmocka tests (print_error, fail): include cmocka.h first. */
-#define ASSERT_NEAR(a, b, tol)                                                                         \
-    do {                                                                                               \
-        const double a_ = (a), b_ = (b), tol_ = (tol);                                                 \
-        if (!(fabs(a_ - b_) <= tol_)) {                                                                \
-            print_error("%s = %.17g, %s = %.17g, |diff| = %g > %g\n", #a, a_, #b, b_, fabs(a_ - b_),   \
-                        tol_);                                                                         \
-            fail();                                                                                    \
-        }                                                                                              \
+#define ASSERT_NEAR(a, b, tol)                                                                              \
+    do {                                                                                                    \
+        const double a_ = (a), b_ = (b), tol_ = (tol);                                                      \
+        if (!(fabs(a_ - b_) <= tol_)) {                                                                     \
+            print_error("%s = %.17g, %s = %.17g, |diff| = %g > %g\n", #a, a_, #b, b_, fabs(a_ - b_), tol_); \
+            fail();                                                                                         \
+        }                                                                                                   \
     } while (0)
 
 /* The 12 OMCT frequencies (ICAO 9625 ed. 4), rad/s. */
-static const double OMCT_W_RADPS[12] = {0.100, 0.158, 0.251, 0.398, 0.631, 1.000,
+static const double OMCT_W_RADPS[12] = {0.100, 0.158, 0.251, 0.398, 0.631,  1.000,
                                         1.585, 2.512, 3.981, 6.310, 10.000, 15.849};
 
 /* Least-squares fit of y_k = a sin(w t_k) + b cos(w t_k) + c, accumulated sample by sample. */

@@ -115,14 +115,14 @@ extern "C" {
  * there 0.5 s later parks the platform again. Nothing moves again by itself. destroy() parks first (at
  * most [can] park_timeout_s), then disables the drives and sends NMT pre-operational. */
 enum gustcue_state {
-    GUSTCUE_STATE_OFF        = 0, /* not commanding anything */
+    GUSTCUE_STATE_OFF = 0,        /* not commanding anything */
     GUSTCUE_STATE_CONNECTING = 1, /* bringing the drives up */
-    GUSTCUE_STATE_ENGAGING   = 2, /* ramping from the park pose to neutral */
-    GUSTCUE_STATE_ACTIVE     = 3, /* following the motion chain */
-    GUSTCUE_STATE_HOLD       = 4, /* host paused: holding the platform */
-    GUSTCUE_STATE_PARKING    = 5, /* ramping down to the park pose */
-    GUSTCUE_STATE_PARKED     = 6, /* at the park pose, drives idle */
-    GUSTCUE_STATE_FAULT      = 7  /* a fault stopped the motion */
+    GUSTCUE_STATE_ENGAGING = 2,   /* ramping from the park pose to neutral */
+    GUSTCUE_STATE_ACTIVE = 3,     /* following the motion chain */
+    GUSTCUE_STATE_HOLD = 4,       /* host paused: holding the platform */
+    GUSTCUE_STATE_PARKING = 5,    /* ramping down to the park pose */
+    GUSTCUE_STATE_PARKED = 6,     /* at the park pose, drives idle */
+    GUSTCUE_STATE_FAULT = 7       /* a fault stopped the motion */
 };
 
 /* gustcue_frame_out.faults: bits describing the frame just processed (not latched). */
@@ -131,56 +131,62 @@ enum gustcue_state {
 #define GUSTCUE_FAULT_LIMITED  (1u << 2) /* at least one leg was limited (length, speed or acceleration) */
 #define GUSTCUE_FAULT_FK       (1u << 3) /* forward kinematics did not converge; pose is approximate */
 #define GUSTCUE_FAULT_INTERNAL (1u << 4) /* a non-finite internal value was caught; the chain was reset */
-#define GUSTCUE_FAULT_TURB_PENDING (1u << 5) /* source = plugin: the turbulence field is still being
+#define GUSTCUE_FAULT_TURB_PENDING \
+    (1u << 5)                               /* source = plugin: the turbulence field is still being
                                                 generated or loaded; gusts are zero until it is ready */
-#define GUSTCUE_FAULT_TURB_FAILED  (1u << 6) /* source = plugin: the field could not be made; gusts stay 0 */
-#define GUSTCUE_FAULT_BLOCK2       (1u << 7) /* model = full: block 2's integrator failed on a step; its a_G
+#define GUSTCUE_FAULT_TURB_FAILED (1u << 6) /* source = plugin: the field could not be made; gusts stay 0 */
+#define GUSTCUE_FAULT_BLOCK2 \
+    (1u << 7) /* model = full: block 2's integrator failed on a step; its a_G
                                                 was 0 and block 2 went back to trim */
-#define GUSTCUE_FAULT_NOT_RT       (1u << 8) /* thread = true: the motion thread did not get SCHED_FIFO
+#define GUSTCUE_FAULT_NOT_RT \
+    (1u << 8) /* thread = true: the motion thread did not get SCHED_FIFO
                                                 (no privilege); it runs, with the default policy */
 /* [can] enabled = true: the actuator drives (CANopen CiA 402 CSP, see plugin.conf [can]). Any of these
  * makes the supervisor park the platform (state PARKING, then FAULT; WATCHDOG ends in PARKED). While the
  * state is PARKING-after-a-fault or FAULT, the causes and drives that stopped the motion are reported
  * in every frame (latched until a host RESET re-engages); otherwise the bits say what holds now. */
-#define GUSTCUE_FAULT_DRIVE        (1u << 9)  /* a drive faulted: statusword fault / fault reaction, CSP
+#define GUSTCUE_FAULT_DRIVE \
+    (1u << 9) /* a drive faulted: statusword fault / fault reaction, CSP
                                                  following-error bit 13, or an EMCY with a non-zero code */
-#define GUSTCUE_FAULT_COMM         (1u << 10) /* a drive's heartbeat timed out, it left NMT operational, or
+#define GUSTCUE_FAULT_COMM \
+    (1u << 10)                             /* a drive's heartbeat timed out, it left NMT operational, or
                                                  it sent no TPDO for [can] tpdo_miss_max cycles */
-#define GUSTCUE_FAULT_FOLLOWING    (1u << 11) /* position actual beyond following_error_max_m of the target */
-#define GUSTCUE_FAULT_BUS          (1u << 12) /* bus-off error frame, or the interface refusing frames */
-#define GUSTCUE_FAULT_WATCHDOG     (1u << 13) /* no valid host frame for longer than [can] watchdog_ms */
-#define GUSTCUE_FAULT_STARTUP      (1u << 14) /* the drives' start-up (boot-up, SDO configuration) failed */
-#define GUSTCUE_FAULT_LEG_SHIFT    24         /* bits 24..29: the drives concerned, bit 24 + i = leg i
+#define GUSTCUE_FAULT_FOLLOWING (1u << 11) /* position actual beyond following_error_max_m of the target */
+#define GUSTCUE_FAULT_BUS       (1u << 12) /* bus-off error frame, or the interface refusing frames */
+#define GUSTCUE_FAULT_WATCHDOG  (1u << 13) /* no valid host frame for longer than [can] watchdog_ms */
+#define GUSTCUE_FAULT_STARTUP   (1u << 14) /* the drives' start-up (boot-up, SDO configuration) failed */
+#define GUSTCUE_FAULT_LEG_SHIFT \
+    24 /* bits 24..29: the drives concerned, bit 24 + i = leg i
                                                  (node node_ids[i] of [can]); all six for a bus-off */
-#define GUSTCUE_FAULT_LEG(i)       (1u << (GUSTCUE_FAULT_LEG_SHIFT + (i)))
-#define GUSTCUE_FAULT_LEGS_MASK    (0x3Fu << GUSTCUE_FAULT_LEG_SHIFT)
+#define GUSTCUE_FAULT_LEG(i)    (1u << (GUSTCUE_FAULT_LEG_SHIFT + (i)))
+#define GUSTCUE_FAULT_LEGS_MASK (0x3Fu << GUSTCUE_FAULT_LEG_SHIFT)
 
 /* Return codes of frame(): 0 on success, negative on error. */
-#define GUSTCUE_OK          0
-#define GUSTCUE_ERR_ARG    (-1) /* NULL plugin, input or output pointer */
-#define GUSTCUE_ERR_INPUT  (-2) /* input non-finite or outside the plausibility bounds; frame ignored */
+#define GUSTCUE_OK        0
+#define GUSTCUE_ERR_ARG   (-1) /* NULL plugin, input or output pointer */
+#define GUSTCUE_ERR_INPUT (-2) /* input non-finite or outside the plausibility bounds; frame ignored */
 
 typedef struct gustcue_plugin gustcue_plugin; /* opaque */
 
 typedef struct gustcue_frame_in {
-    double t_s, dt_s;          /* host time and time since the previous frame, s */
-    double f_pilot_B[3];       /* specific force at the pilot reference point, F_B, m/s^2 (level flight: 0,0,-g) */
-    double omega_B[3];         /* body rates p, q, r, rad/s */
-    double euler[3];           /* phi, theta, psi, rad */
-    double pos_I[3];           /* c.g. position, F_I (NED), m */
-    double vel_I[3];           /* c.g. inertial velocity, F_I, m/s */
-    double tas_mps;            /* true airspeed, m/s */
-    double host_gust_B[6];     /* u,v,w (m/s), p,q,r (rad/s) from the host, used when [turbulence] source = host */
-    uint32_t flags;            /* GUSTCUE_IN_PAUSED 1u, GUSTCUE_IN_ON_GROUND 2u, GUSTCUE_IN_RESET 4u */
+    double t_s, dt_s;      /* host time and time since the previous frame, s */
+    double f_pilot_B[3];   /* specific force at the pilot reference point, F_B, m/s^2 (level flight: 0,0,-g) */
+    double omega_B[3];     /* body rates p, q, r, rad/s */
+    double euler[3];       /* phi, theta, psi, rad */
+    double pos_I[3];       /* c.g. position, F_I (NED), m */
+    double vel_I[3];       /* c.g. inertial velocity, F_I, m/s */
+    double tas_mps;        /* true airspeed, m/s */
+    double host_gust_B[6]; /* u,v,w (m/s), p,q,r (rad/s) from the host, used when [turbulence] source = host */
+    uint32_t flags;        /* GUSTCUE_IN_PAUSED 1u, GUSTCUE_IN_ON_GROUND 2u, GUSTCUE_IN_RESET 4u */
 } gustcue_frame_in;
 
 typedef struct gustcue_frame_out {
-    double gust_B[6];          /* T1 for the host's flight equations; zeros unless source = plugin */
-    double a_aug_I[3];         /* augmentation acceleration a_G after SCALE 2, before HP FILT 2, F_I, m/s^2 */
+    double gust_B[6];                /* T1 for the host's flight equations; zeros unless source = plugin */
+    double a_aug_I[3];               /* augmentation acceleration a_G after SCALE 2, before HP FILT 2, F_I, m/s^2 */
     double S_I1[3], S_I2[3], S_I[3]; /* primary, augmentation and total position command, F_I, m */
-    double beta_S[3];          /* commanded simulator attitude phi, theta, psi, rad */
-    double leg_m[6];           /* commanded leg lengths, m */
-    uint32_t state, faults;    /* enum gustcue_state and GUSTCUE_FAULT_* bits */
+    double beta_S[3];                /* commanded simulator attitude phi, theta, psi, rad */
+    double leg_m[6];                 /* commanded leg lengths, m */
+    uint32_t state, faults;          /* enum gustcue_state and GUSTCUE_FAULT_* bits */
 } gustcue_frame_out;
 
 typedef struct gustcue_api {
@@ -191,7 +197,7 @@ typedef struct gustcue_api {
     gustcue_plugin *(*create)(const char *conf_path, char *err, size_t err_len);
     /* One host frame: see above. Returns GUSTCUE_OK or a negative GUSTCUE_ERR_*; out is always filled
      * when it is non-NULL. */
-    int  (*frame)(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame_out *out);
+    int (*frame)(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame_out *out);
     /* Frees the instance (NULL is allowed). */
     void (*destroy)(gustcue_plugin *p);
     /* The plugin's version, "MAJOR.MINOR.PATCH". */
@@ -207,10 +213,14 @@ const gustcue_api *gustcue_plugin_api(void);
 static inline const char *gustcue_strerror(int rc)
 {
     switch (rc) {
-    case GUSTCUE_OK:        return "ok";
-    case GUSTCUE_ERR_ARG:   return "NULL plugin, input or output pointer";
-    case GUSTCUE_ERR_INPUT: return "input non-finite or outside the plausibility bounds; frame ignored";
-    default:                return "unknown gustcue error";
+    case GUSTCUE_OK:
+        return "ok";
+    case GUSTCUE_ERR_ARG:
+        return "NULL plugin, input or output pointer";
+    case GUSTCUE_ERR_INPUT:
+        return "input non-finite or outside the plausibility bounds; frame ignored";
+    default:
+        return "unknown gustcue error";
     }
 }
 

@@ -30,22 +30,80 @@ typedef struct key_def {
     int count;
     double lo, hi;
     int lo_open;
-    const char *what;     /* what the numbers are, for messages; or the enum choices "a|b|c" */
+    const char *what; /* what the numbers are, for messages; or the enum choices "a|b|c" */
     int required;
-    double def[6];        /* default for keys with count <= 6 that are not required */
-    int by_block;         /* the range is the block's check (gc_washout_check, gc_augment_check) */
+    double def[6]; /* default for keys with count <= 6 that are not required */
+    int by_block;  /* the range is the block's check (gc_washout_check, gc_augment_check) */
 } key_def;
 
 enum {
-    K_RATE, K_THREAD, K_RTPRIO, K_SOURCE,
-    K_INTENSITY, K_SIGMA, K_LSCALE, K_GRID, K_SPACING, K_SEED, K_PATCHY, K_KURT, K_PATCHLEN, K_SPAN, K_TAIL,
-    K_CACHE, K_BACKGROUND, K_TTHREADS, K_AUG_INPUT, K_AUG_AIRCRAFT,
-    K_AUG_EN, K_AUG_MODEL, K_AUG_GAIN, K_AUG_POLE, K_AUG_SCALE, K_AUG_HPZ,
-    K_SX, K_SY, K_SZ, K_SP, K_SQ, K_SR, K_HPX, K_HPY, K_HPZ, K_HPP, K_HPQ, K_HPR, K_TILT_LP, K_TILT_RATE,
-    K_BASE, K_TOP, K_NEUTRAL, K_LMIN, K_LMAX, K_LSPEED, K_LACC, K_PILOT,
-    K_CAN_EN, K_CAN_IF, K_CAN_NODES, K_CAN_BITRATE, K_CAN_CPM, K_CAN_OFFSET, K_CAN_SYNC, K_CAN_HBP, K_CAN_HBT,
-    K_CAN_SDOT, K_CAN_BOOTT, K_CAN_RETRIES, K_CAN_FOLLOW, K_CAN_TPDO_MISS, K_CAN_PARK, K_CAN_RAMP, K_CAN_WD,
-    K_CAN_PARKT, K_CAN_DLIM,
+    K_RATE,
+    K_THREAD,
+    K_RTPRIO,
+    K_SOURCE,
+    K_INTENSITY,
+    K_SIGMA,
+    K_LSCALE,
+    K_GRID,
+    K_SPACING,
+    K_SEED,
+    K_PATCHY,
+    K_KURT,
+    K_PATCHLEN,
+    K_SPAN,
+    K_TAIL,
+    K_CACHE,
+    K_BACKGROUND,
+    K_TTHREADS,
+    K_AUG_INPUT,
+    K_AUG_AIRCRAFT,
+    K_AUG_EN,
+    K_AUG_MODEL,
+    K_AUG_GAIN,
+    K_AUG_POLE,
+    K_AUG_SCALE,
+    K_AUG_HPZ,
+    K_SX,
+    K_SY,
+    K_SZ,
+    K_SP,
+    K_SQ,
+    K_SR,
+    K_HPX,
+    K_HPY,
+    K_HPZ,
+    K_HPP,
+    K_HPQ,
+    K_HPR,
+    K_TILT_LP,
+    K_TILT_RATE,
+    K_BASE,
+    K_TOP,
+    K_NEUTRAL,
+    K_LMIN,
+    K_LMAX,
+    K_LSPEED,
+    K_LACC,
+    K_PILOT,
+    K_CAN_EN,
+    K_CAN_IF,
+    K_CAN_NODES,
+    K_CAN_BITRATE,
+    K_CAN_CPM,
+    K_CAN_OFFSET,
+    K_CAN_SYNC,
+    K_CAN_HBP,
+    K_CAN_HBT,
+    K_CAN_SDOT,
+    K_CAN_BOOTT,
+    K_CAN_RETRIES,
+    K_CAN_FOLLOW,
+    K_CAN_TPDO_MISS,
+    K_CAN_PARK,
+    K_CAN_RAMP,
+    K_CAN_WD,
+    K_CAN_PARKT,
+    K_CAN_DLIM,
     K_COUNT
 };
 
@@ -124,8 +182,8 @@ static const key_def KEYS[K_COUNT] = {
 /* Parse state: raw values per key, with the line each key was given on. */
 typedef struct parse_state {
     const char *path;
-    gc_ini_lines in;   /* the file, the line the reader returned last and whether it was indented */
-    int last_key;      /* key the handler saw last, or -1 */
+    gc_ini_lines in; /* the file, the line the reader returned last and whether it was indented */
+    int last_key;    /* key the handler saw last, or -1 */
     double v[K_COUNT][MAXV];
     int v_line[K_COUNT][MAXV]; /* the line each number was on */
     char str[K_COUNT][256];    /* K_STR values */
@@ -134,7 +192,7 @@ typedef struct parse_state {
     char *err;
     size_t err_len;
     int failed;
-    int fail_line;     /* line of the error reported (0: none or no line) */
+    int fail_line; /* line of the error reported (0: none or no line) */
 } parse_state;
 
 static void fail(parse_state *s, int line, int key, const char *fmt, const char *detail)
@@ -227,8 +285,16 @@ static int parse_choice(parse_state *s, int k, const char *value)
     if (d->kind == K_BOOL) {
         static const char *const yes[] = {"true", "yes", "on", "1"}, *const no[] = {"false", "no", "off", "0"};
         for (int i = 0; i < 4; i++) {
-            if (strcasecmp(value, yes[i]) == 0) { s->v[k][0] = 1; s->n[k] = 1; return 0; }
-            if (strcasecmp(value, no[i]) == 0) { s->v[k][0] = 0; s->n[k] = 1; return 0; }
+            if (strcasecmp(value, yes[i]) == 0) {
+                s->v[k][0] = 1;
+                s->n[k] = 1;
+                return 0;
+            }
+            if (strcasecmp(value, no[i]) == 0) {
+                s->v[k][0] = 0;
+                s->n[k] = 1;
+                return 0;
+            }
         }
         fail(s, s->in.line, k, "'%s' is not a boolean (true or false)", value);
         return -1;
@@ -274,8 +340,10 @@ static int on_key(void *user, const char *section, const char *name, const char 
     const int is_list = numeric && KEYS[k].count > 1;
     if (s->in.indented && s->last_key == k) { /* inih passes an indented line as more of the last key */
         if (strchr(value, '='))
-            fail(s, s->in.line, k, "an indented 'key = value' line is read as more of this key: start key lines in "
-                 "column 1%s", "");
+            fail(s, s->in.line, k,
+                 "an indented 'key = value' line is read as more of this key: start key lines in "
+                 "column 1%s",
+                 "");
         else if (!is_list)
             fail(s, s->in.line, k, "an indented line continues this key, which takes a single value%s", "");
         else
@@ -439,7 +507,8 @@ static void fill_can(const parse_state *s, gc_conf *c)
     cc->bitrate_bps = s->v[K_CAN_BITRATE][0];
     cc->bus.counts_per_m = s->v[K_CAN_CPM][0];
     cc->bus.position_offset_m = s->v[K_CAN_OFFSET][0];
-    cc->bus.sync_period_us = s->key_line[K_CAN_SYNC] ? (uint32_t)s->v[K_CAN_SYNC][0] : (uint32_t)lround(1e6 / c->rate_hz);
+    cc->bus.sync_period_us =
+        s->key_line[K_CAN_SYNC] ? (uint32_t)s->v[K_CAN_SYNC][0] : (uint32_t)lround(1e6 / c->rate_hz);
     cc->bus.heartbeat_producer_ms = (uint16_t)s->v[K_CAN_HBP][0];
     cc->bus.heartbeat_timeout_ms = (uint32_t)s->v[K_CAN_HBT][0];
     cc->bus.sdo_timeout_ms = (uint32_t)s->v[K_CAN_SDOT][0];
@@ -489,10 +558,10 @@ static int can_line(const parse_state *s, int k)
 
 /* The [can] key of each field gc_canbus_check can find at fault. */
 static const int CANBUS_FIELD_KEY[GC_CANBUS_F_COUNT] = {
-    [GC_CANBUS_F_NODE_IDS] = K_CAN_NODES,          [GC_CANBUS_F_COUNTS_PER_M] = K_CAN_CPM,
-    [GC_CANBUS_F_SYNC_PERIOD] = K_CAN_SYNC,        [GC_CANBUS_F_HEARTBEAT_PRODUCER] = K_CAN_HBP,
-    [GC_CANBUS_F_HEARTBEAT_TIMEOUT] = K_CAN_HBT,   [GC_CANBUS_F_SDO_TIMEOUT] = K_CAN_SDOT,
-    [GC_CANBUS_F_FOLLOWING_ERROR] = K_CAN_FOLLOW,  [GC_CANBUS_F_STROKE] = K_LMAX,
+    [GC_CANBUS_F_NODE_IDS] = K_CAN_NODES,         [GC_CANBUS_F_COUNTS_PER_M] = K_CAN_CPM,
+    [GC_CANBUS_F_SYNC_PERIOD] = K_CAN_SYNC,       [GC_CANBUS_F_HEARTBEAT_PRODUCER] = K_CAN_HBP,
+    [GC_CANBUS_F_HEARTBEAT_TIMEOUT] = K_CAN_HBT,  [GC_CANBUS_F_SDO_TIMEOUT] = K_CAN_SDOT,
+    [GC_CANBUS_F_FOLLOWING_ERROR] = K_CAN_FOLLOW, [GC_CANBUS_F_STROKE] = K_LMAX,
 };
 
 /* The interface name, then the bus block's own rules (gc_canbus_check), blamed on their keys. */
@@ -582,8 +651,8 @@ static int check_can_stop(parse_state *s, const gc_conf *c)
 static int check_can_busload(parse_state *s, gc_can_conf *cc)
 {
     const gc_canbus_params *b = &cc->bus;
-    const gc_co_busload_cfg lc = {cc->bitrate_bps, 1e6 / b->sync_period_us, GC_CANBUS_NODES, 1, 6, 6,
-                                  (double)b->heartbeat_producer_ms};
+    const gc_co_busload_cfg lc = {
+        cc->bitrate_bps, 1e6 / b->sync_period_us, GC_CANBUS_NODES, 1, 6, 6, (double)b->heartbeat_producer_ms};
     gc_co_busload load;
     char sub[160];
     if (gc_co_busload_compute(&lc, &load, sub, sizeof sub) != 0) {
@@ -617,11 +686,11 @@ static int check_can(parse_state *s, gc_conf *c, const gc_hexapod *h)
 /* The filter blocks' own checks at the motion rate (the ranges of the by_block keys), in key order. */
 static int check_filters(parse_state *s, const gc_conf *c)
 {
-    static const int AUGMENT_FIELD_KEY[] = {[GC_AUGMENT_F_TF_GAIN] = K_AUG_GAIN, [GC_AUGMENT_F_TF_POLE] = K_AUG_POLE,
-                                            [GC_AUGMENT_F_HP_Z] = K_AUG_HPZ};
+    static const int AUGMENT_FIELD_KEY[] = {
+        [GC_AUGMENT_F_TF_GAIN] = K_AUG_GAIN, [GC_AUGMENT_F_TF_POLE] = K_AUG_POLE, [GC_AUGMENT_F_HP_Z] = K_AUG_HPZ};
     static const int WASHOUT_FIELD_KEY[] = {
-        [GC_WASHOUT_F_HP_X] = K_HPX, [GC_WASHOUT_F_HP_Y] = K_HPY, [GC_WASHOUT_F_HP_Z] = K_HPZ,
-        [GC_WASHOUT_F_HP_P] = K_HPP, [GC_WASHOUT_F_HP_Q] = K_HPQ, [GC_WASHOUT_F_HP_R] = K_HPR,
+        [GC_WASHOUT_F_HP_X] = K_HPX,        [GC_WASHOUT_F_HP_Y] = K_HPY,           [GC_WASHOUT_F_HP_Z] = K_HPZ,
+        [GC_WASHOUT_F_HP_P] = K_HPP,        [GC_WASHOUT_F_HP_Q] = K_HPQ,           [GC_WASHOUT_F_HP_R] = K_HPR,
         [GC_WASHOUT_F_TILT_LP] = K_TILT_LP, [GC_WASHOUT_F_TILT_RATE] = K_TILT_RATE};
     char d[200];
     int k = -1;
@@ -671,8 +740,10 @@ static int check_turb_block2(parse_state *s, const gc_conf *c)
 static int check_platform(parse_state *s, gc_conf *c)
 {
     char sub[200];
-    static const int LIMITER_FIELD_KEY[] = {[GC_LIMITER_F_LEG_MIN] = K_LMIN, [GC_LIMITER_F_LEG_MAX] = K_LMAX,
-                                            [GC_LIMITER_F_SPEED] = K_LSPEED, [GC_LIMITER_F_ACCEL] = K_LACC};
+    static const int LIMITER_FIELD_KEY[] = {[GC_LIMITER_F_LEG_MIN] = K_LMIN,
+                                            [GC_LIMITER_F_LEG_MAX] = K_LMAX,
+                                            [GC_LIMITER_F_SPEED] = K_LSPEED,
+                                            [GC_LIMITER_F_ACCEL] = K_LACC};
     const gc_limiter_field lf = gc_limiter_check(&c->legs, sub, sizeof sub);
     if (lf != GC_LIMITER_F_OK) {
         fail(s, s->key_line[LIMITER_FIELD_KEY[lf]], LIMITER_FIELD_KEY[lf], "%s", sub);
@@ -731,8 +802,8 @@ int gc_conf_load(gc_conf *c, const char *path, char *err, size_t err_len)
         if (ini_rc < 0)
             gc_errf(err, err_len, "%s: read error", s->path);
         else
-            gc_errf(err, err_len, "%s:%d: syntax error: expected [section], key = value, or a ; or # comment",
-                    s->path, ini_rc);
+            gc_errf(err, err_len, "%s:%d: syntax error: expected [section], key = value, or a ; or # comment", s->path,
+                    ini_rc);
         s->failed = 1;
     }
     if (!s->failed && check_keys(s) == 0) {

@@ -22,33 +22,33 @@ typedef enum gc_turb_source { GC_TURB_OFF = 0, GC_TURB_HOST = 1, GC_TURB_PLUGIN 
 
 /* [can]: the six actuator drives (CANopen CiA 402 CSP). */
 typedef struct gc_can_conf {
-    char interface[16];            /* SocketCAN interface (IFNAMSIZ) */
-    gc_canbus_params bus;          /* node ids, timing, position scaling, following error */
-    double bitrate_bps;            /* bus bit rate, bit/s (for the bus-load check) */
-    double park_leg_m;             /* park pose: every leg at this length, m */
-    double ramp_speed_mps;         /* engage and park ramp speed, m/s */
-    double watchdog_s;             /* host silence that parks, s */
-    double park_timeout_s;         /* destroy() waits at most this for the park, s */
+    char interface[16];                            /* SocketCAN interface (IFNAMSIZ) */
+    gc_canbus_params bus;                          /* node ids, timing, position scaling, following error */
+    double bitrate_bps;                            /* bus bit rate, bit/s (for the bus-load check) */
+    double park_leg_m;                             /* park pose: every leg at this length, m */
+    double ramp_speed_mps;                         /* engage and park ramp speed, m/s */
+    double watchdog_s;                             /* host silence that parks, s */
+    double park_timeout_s;                         /* destroy() waits at most this for the park, s */
     double busload_worst_pct, busload_nominal_pct; /* of the configured traffic, % */
 } gc_can_conf;
 
 typedef struct gc_conf {
-    double rate_hz;                /* [motion] rate_hz, Hz */
-    bool thread;                   /* [motion] thread */
-    int rt_priority;               /* [motion] rt_priority: SCHED_FIFO priority of the thread, 0 = none */
-    gc_turb_source turb_source;    /* [turbulence] source */
-    gc_turb_params turb;           /* [turbulence] the plugin's own field (used when source = plugin) */
-    gc_augment_params augment;     /* [augmentation] */
-    int augment_full;              /* [augmentation] model = full: block 2 is the full flight equations */
-    char block2_aircraft[512];     /* [augmentation] aircraft: block 2's data file (model = full) */
-    gc_washout_params washout;     /* [washout] (tilt rate in rad/s here, deg/s in the file) */
+    double rate_hz;             /* [motion] rate_hz, Hz */
+    bool thread;                /* [motion] thread */
+    int rt_priority;            /* [motion] rt_priority: SCHED_FIFO priority of the thread, 0 = none */
+    gc_turb_source turb_source; /* [turbulence] source */
+    gc_turb_params turb;        /* [turbulence] the plugin's own field (used when source = plugin) */
+    gc_augment_params augment;  /* [augmentation] */
+    int augment_full;           /* [augmentation] model = full: block 2 is the full flight equations */
+    char block2_aircraft[512];  /* [augmentation] aircraft: block 2's data file (model = full) */
+    gc_washout_params washout;  /* [washout] (tilt rate in rad/s here, deg/s in the file) */
     double base_joints_m[GC_LEGS][3], top_joints_m[GC_LEGS][3]; /* [platform] */
     double neutral_height_m;
-    gc_hexapod platform;           /* [platform] the geometry above, built and checked: the plugin's hexapod */
-    gc_limiter_params legs;        /* [platform] leg_min_m leg_max_m leg_speed_max_mps leg_accel_max_mps2 */
-    double pilot_offset_m[3];      /* [platform] pilot reference point in F_S, m */
-    bool can_enabled;              /* [can] enabled */
-    gc_can_conf can;               /* [can] (filled even when not enabled) */
+    gc_hexapod platform;      /* [platform] the geometry above, built and checked: the plugin's hexapod */
+    gc_limiter_params legs;   /* [platform] leg_min_m leg_max_m leg_speed_max_mps leg_accel_max_mps2 */
+    double pilot_offset_m[3]; /* [platform] pilot reference point in F_S, m */
+    bool can_enabled;         /* [can] enabled */
+    gc_can_conf can;          /* [can] (filled even when not enabled) */
 } gc_conf;
 
 /* Reads and checks path (every value range, the cross-checks between keys, the platform geometry and

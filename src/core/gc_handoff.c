@@ -19,8 +19,8 @@ void gc_handoff_put(gc_handoff *h, const void *value)
 {
     memcpy(h->slot[h->back], value, h->size);
     /* release: the copy above is visible to whoever takes this slot */
-    const unsigned old = atomic_exchange_explicit(&h->middle, (unsigned)h->back | GC_HANDOFF_FRESH,
-                                                  memory_order_acq_rel);
+    const unsigned old =
+        atomic_exchange_explicit(&h->middle, (unsigned)h->back | GC_HANDOFF_FRESH, memory_order_acq_rel);
     h->back = (int)(old & 3u);
 }
 

@@ -14,8 +14,8 @@
 typedef struct gc_handoff {
     unsigned char slot[3][GC_HANDOFF_MAX_BYTES];
     size_t size;
-    int back, front;          /* producer's and consumer's own slots */
-    atomic_uint middle;       /* slot index | GC_HANDOFF_FRESH when it holds a value not yet taken */
+    int back, front;    /* producer's and consumer's own slots */
+    atomic_uint middle; /* slot index | GC_HANDOFF_FRESH when it holds a value not yet taken */
 } gc_handoff;
 
 /* size <= GC_HANDOFF_MAX_BYTES. */

@@ -25,11 +25,11 @@
 #include "motion/gc_washout.h"
 
 #define FK_MAX_ITER 8     /* warm-started Newton needs 1-3 */
-#define FK_TOL_M 1e-12    /* leg residual, m */
+#define FK_TOL_M    1e-12 /* leg residual, m */
 /* Block 2 (model = full): CVODE tolerances (gc_flight's recommendation: 1e-8 took 5.7 internal steps a
  * 2 ms frame in strong gusts for no accuracy that matters) and the most internal steps a motion step */
-#define BLOCK2_RTOL 1e-6
-#define BLOCK2_ATOL 1e-8
+#define BLOCK2_RTOL      1e-6
+#define BLOCK2_ATOL      1e-8
 #define BLOCK2_MAX_STEPS 50
 /* [can]: a ramp leg within this of its target has arrived, m */
 #define CAN_SETTLE_M 1e-6
@@ -39,73 +39,73 @@
 /* The stages' results, each written by its own stage only (and kept between steps: a stage that does
  * not run this step leaves its last result); the step's output is made from them at its end. */
 typedef struct gust_stage {
-    double gust_B[6];         /* T1 for the host: u, v, w m/s, p, q, r rad/s; zeros unless source = plugin */
+    double gust_B[6]; /* T1 for the host: u, v, w m/s, p, q, r rad/s; zeros unless source = plugin */
 } gust_stage;
 
 typedef struct chain_stage {
-    double S_I1[3], S_I2[3];  /* washout (primary) and augmentation position command, F_I, m */
-    double a_aug_I[3];        /* augmentation acceleration a_G after SCALE 2, F_I, m/s^2 */
-    gc_pose desired;          /* S_I1 + S_I2 and the washout's attitude: the pose before limiting */
+    double S_I1[3], S_I2[3]; /* washout (primary) and augmentation position command, F_I, m */
+    double a_aug_I[3];       /* augmentation acceleration a_G after SCALE 2, F_I, m/s^2 */
+    gc_pose desired;         /* S_I1 + S_I2 and the washout's attitude: the pose before limiting */
 } chain_stage;
 
 typedef struct legs_stage {
-    gc_pose commanded;        /* the pose after limiting */
-    double leg_m[GC_LEGS];    /* the commanded legs, m */
+    gc_pose commanded;     /* the pose after limiting */
+    double leg_m[GC_LEGS]; /* the commanded legs, m */
 } legs_stage;
 
 struct gustcue_plugin {
     gc_conf conf;
-    double step_s;            /* motion step, s */
-    int max_steps;            /* most motion steps one host frame may advance */
-    double clock_s;           /* host time not yet turned into motion steps, s, in [0, step_s) */
-    double last_dt_s;         /* last valid host dt, s */
-    gustcue_frame_in in;      /* latest valid input, held between host frames */
-    double since_input_s;     /* motion time since the held input's host frame, s */
-    gc_turb *turb;            /* the plugin's own turbulence ([turbulence] source = plugin), or NULL */
+    double step_s;        /* motion step, s */
+    int max_steps;        /* most motion steps one host frame may advance */
+    double clock_s;       /* host time not yet turned into motion steps, s, in [0, step_s) */
+    double last_dt_s;     /* last valid host dt, s */
+    gustcue_frame_in in;  /* latest valid input, held between host frames */
+    double since_input_s; /* motion time since the held input's host frame, s */
+    gc_turb *turb;        /* the plugin's own turbulence ([turbulence] source = plugin), or NULL */
     gust_stage gust;
     gc_washout washout;
     gc_augment augment;
-    gc_flight *block2;        /* full-order block-2 flight equations ([augmentation] model = full), or NULL */
-    gc_controls block2_trim;  /* its controls, held at trim (no pilot input reaches block 2) */
+    gc_flight *block2;       /* full-order block-2 flight equations ([augmentation] model = full), or NULL */
+    gc_controls block2_trim; /* its controls, held at trim (no pilot input reaches block 2) */
     chain_stage chain;
     gc_hexapod hexapod;
     gc_limiter limiter;
     legs_stage legs;
-    gc_supervisor sup;        /* without drives too (ACTIVE, HOLD while paused) */
-    gustcue_frame_out out;    /* the last motion step's output */
+    gc_supervisor sup;          /* without drives too (ACTIVE, HOLD while paused) */
+    gustcue_frame_out out;      /* the last motion step's output */
     gustcue_frame_out host_out; /* host side: the output returned last */
     gc_step_observer observer;
     void *observer_user;
     /* [motion] thread = true: the motion loop runs on its own thread, fed through lock-free hand-offs */
     int threaded;
     gc_rtloop loop;
-    gc_handoff to_thread;     /* host_input: the newest valid input */
-    gc_handoff to_host;       /* gustcue_frame_out: the newest output */
-    uint64_t host_resets;     /* host side only: RESETs asked for */
-    uint64_t thread_resets;   /* thread side only: RESETs done (each side writes only its own) */
+    gc_handoff to_thread;   /* host_input: the newest valid input */
+    gc_handoff to_host;     /* gustcue_frame_out: the newest output */
+    uint64_t host_resets;   /* host side only: RESETs asked for */
+    uint64_t thread_resets; /* thread side only: RESETs done (each side writes only its own) */
     /* [can] enabled = true: the drives and their bus (used only by the thread that runs the motion steps:
      * frame() without the motion thread, else the motion thread; create and destroy when no motion step
      * can run) */
     int with_can;
     gc_plugin_hooks hooks;
-    gc_can_socket sock;       /* the SocketCAN transport, unless hooks.can replaced it */
+    gc_can_socket sock; /* the SocketCAN transport, unless hooks.can replaced it */
     int sock_open;
     gc_can_transport *tp;
     gc_canbus bus;
-    gc_canbus_status cst;     /* the last cycle's status */
+    gc_canbus_status cst;           /* the last cycle's status */
     double neutral_legs_m[GC_LEGS]; /* the legs at the neutral pose, m */
-    uint64_t can_now_us;      /* time of the next CAN cycle, us */
-    uint64_t thread_base_us;  /* thread mode: can_now_us when the thread started */
-    double silence_s;         /* frame mode: host silence the supervisor sees, s */
-    double thread_silence_s;  /* thread mode: motion time since the last input taken, s */
-    atomic_int shutdown;      /* thread mode: destroy asks the thread to park */
-    atomic_int parked_done;   /* thread mode: the thread has parked and disabled the drives */
+    uint64_t can_now_us;            /* time of the next CAN cycle, us */
+    uint64_t thread_base_us;        /* thread mode: can_now_us when the thread started */
+    double silence_s;               /* frame mode: host silence the supervisor sees, s */
+    double thread_silence_s;        /* thread mode: motion time since the last input taken, s */
+    atomic_int shutdown;            /* thread mode: destroy asks the thread to park */
+    atomic_int parked_done;         /* thread mode: the thread has parked and disabled the drives */
 };
 
 /* What the host frame hands to the motion thread. */
 typedef struct host_input {
     gustcue_frame_in in;
-    uint64_t reset_seq;       /* changes when the host asked for a RESET (so none is lost) */
+    uint64_t reset_seq; /* changes when the host asked for a RESET (so none is lost) */
 } host_input;
 
 /* The stages below follow the data of one motion step: input validation -> turbulence -> block 2 /
@@ -125,11 +125,11 @@ static int all_finite_within(const double *v, int n, double bound)
 /* The plausibility bounds documented in gustcue.h. */
 static int input_valid(const gustcue_frame_in *in)
 {
-    return in->dt_s >= 0.0 && in->dt_s <= 3600.0 && isfinite(in->t_s) &&
-           all_finite_within(in->f_pilot_B, 3, 200.0) && all_finite_within(in->omega_B, 3, 10.0) &&
-           all_finite_within(in->euler, 3, 1000.0) && all_finite_within(in->pos_I, 3, 1e8) &&
-           all_finite_within(in->vel_I, 3, 1e4) && in->tas_mps >= 0.0 && in->tas_mps <= 2000.0 &&
-           all_finite_within(in->host_gust_B, 3, 200.0) && all_finite_within(in->host_gust_B + 3, 3, 10.0);
+    return in->dt_s >= 0.0 && in->dt_s <= 3600.0 && isfinite(in->t_s) && all_finite_within(in->f_pilot_B, 3, 200.0) &&
+           all_finite_within(in->omega_B, 3, 10.0) && all_finite_within(in->euler, 3, 1000.0) &&
+           all_finite_within(in->pos_I, 3, 1e8) && all_finite_within(in->vel_I, 3, 1e4) && in->tas_mps >= 0.0 &&
+           in->tas_mps <= 2000.0 && all_finite_within(in->host_gust_B, 3, 200.0) &&
+           all_finite_within(in->host_gust_B + 3, 3, 10.0);
 }
 
 static void level_flight(gustcue_frame_in *in)
@@ -273,10 +273,10 @@ static void fill_out(gustcue_plugin *p, uint32_t state, uint32_t faults)
 
 /* What the host side tells one motion step. */
 typedef struct step_ctl {
-    double since_host_s;      /* host silence, s */
-    int paused;               /* the host's PAUSED flag (HOLD) */
-    int advance;              /* the chain may advance (valid, unpaused input) */
-    int reset, shutdown;      /* the host's RESET flag; destroy */
+    double since_host_s; /* host silence, s */
+    int paused;          /* the host's PAUSED flag (HOLD) */
+    int advance;         /* the chain may advance (valid, unpaused input) */
+    int reset, shutdown; /* the host's RESET flag; destroy */
 } step_ctl;
 
 /* One motion step, in frame mode and in thread mode, with or without drives: the supervisor on the last
@@ -475,8 +475,7 @@ static uint64_t mono_us(void)
 static void sleep_until_us(uint64_t t_us)
 {
     const struct timespec ts = {(time_t)(t_us / 1000000u), (long)(t_us % 1000000u) * 1000L};
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR) {
-    }
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR) {}
 }
 
 /* create(): the transport, the bus and the supervisor; the drives' start-up (NMT reset communication,
@@ -497,8 +496,12 @@ static int can_create(gustcue_plugin *p, char *err, size_t err_len)
     if (gc_canbus_init(&p->bus, p->tp, &cc->bus, sub, sizeof sub) != 0)
         return gc_errf(err, err_len, "[can] %s", sub), -1;
     const double limit_s = gc_canbus_startup_bound_s(&cc->bus);
-    gc_supervisor_params sp = {.with_drives = 1, .ramp_speed_mps = cc->ramp_speed_mps, .watchdog_s = cc->watchdog_s,
-                               .settle_m = CAN_SETTLE_M, .step_s = p->step_s, .startup_bound_s = limit_s};
+    gc_supervisor_params sp = {.with_drives = 1,
+                               .ramp_speed_mps = cc->ramp_speed_mps,
+                               .watchdog_s = cc->watchdog_s,
+                               .settle_m = CAN_SETTLE_M,
+                               .step_s = p->step_s,
+                               .startup_bound_s = limit_s};
     for (int i = 0; i < GC_LEGS; i++) {
         sp.park_legs_m[i] = cc->park_leg_m;
         sp.neutral_legs_m[i] = p->neutral_legs_m[i];
@@ -519,7 +522,8 @@ static int can_create(gustcue_plugin *p, char *err, size_t err_len)
             return 0;
         if (p->cst.phase == GC_CANBUS_ERROR)
             return gc_errf(err, err_len, "[can] the drives did not start on %s: %s",
-                           p->hooks.can ? "the given transport" : cc->interface, p->cst.message), -1;
+                           p->hooks.can ? "the given transport" : cc->interface, p->cst.message),
+                   -1;
         if (!p->hooks.no_sleep) {
             deadline_us += cc->bus.sync_period_us;
             sleep_until_us(deadline_us);
@@ -540,8 +544,7 @@ gustcue_plugin *gc_plugin_create(const char *conf_path, char *err, size_t err_le
     return gc_plugin_create_hooked(conf_path, NULL, err, err_len);
 }
 
-gustcue_plugin *gc_plugin_create_hooked(const char *conf_path, const gc_plugin_hooks *hooks, char *err,
-                                        size_t err_len)
+gustcue_plugin *gc_plugin_create_hooked(const char *conf_path, const gc_plugin_hooks *hooks, char *err, size_t err_len)
 {
     if (!conf_path)
         conf_path = GC_DEFAULT_CONF;

@@ -27,8 +27,7 @@ typedef struct gc_plugin_hooks {
     void *user;
     int no_sleep;
 } gc_plugin_hooks;
-gustcue_plugin *gc_plugin_create_hooked(const char *conf_path, const gc_plugin_hooks *hooks, char *err,
-                                        size_t err_len);
+gustcue_plugin *gc_plugin_create_hooked(const char *conf_path, const gc_plugin_hooks *hooks, char *err, size_t err_len);
 
 /* For tests and tools: called after every motion step with that step's output (NULL to remove).
  * The callback runs inside frame(), so it must be real-time safe where that matters. */

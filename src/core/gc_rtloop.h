@@ -19,10 +19,10 @@ typedef struct gc_rtloop {
     gc_rtloop_fn fn;
     void *user;
     long period_ns;
-    int priority;            /* SCHED_FIFO priority asked for (0: do not ask) */
+    int priority; /* SCHED_FIFO priority asked for (0: do not ask) */
     atomic_int stop;
     atomic_long cycles, late_cycles, max_late_ns;
-    int realtime;            /* 1 when SCHED_FIFO was granted */
+    int realtime; /* 1 when SCHED_FIFO was granted */
     int started;
 } gc_rtloop;
 

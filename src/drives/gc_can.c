@@ -198,7 +198,7 @@ static int open_fail(gc_can_socket *s, int errnum, const char *step, char *err, 
 
 int gc_can_ifname_check(const char *ifname, char *err, size_t err_len)
 {
-    const size_t max_len = sizeof ((gc_can_socket *)0)->ifname - 1; /* IFNAMSIZ - 1 */
+    const size_t max_len = sizeof((gc_can_socket *)0)->ifname - 1; /* IFNAMSIZ - 1 */
     if (!ifname || !ifname[0] || strlen(ifname) > max_len || strpbrk(ifname, "/ \t"))
         return gc_errf(err, err_len, "'%s' is not an interface name (1..%zu characters, no '/' or blank)",
                        ifname ? ifname : "", max_len),

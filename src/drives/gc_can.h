@@ -22,7 +22,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define GC_CAN_MAX_DLC 8
+#define GC_CAN_MAX_DLC  8
 #define GC_CAN_SFF_MASK 0x7FFu /* 11-bit identifier */
 
 /* gc_can_frame.flags */
@@ -30,8 +30,8 @@
 #define GC_CAN_FLAG_RTR 0x02u /* remote transmission request (never sent by this master) */
 
 /* Error-frame classes (the same values as Linux's CAN_ERR_* in <linux/can/error.h>). */
-#define GC_CAN_ERR_CRTL 0x00000004u   /* controller problems (error passive/warning, rx/tx overflow) */
-#define GC_CAN_ERR_ACK 0x00000020u    /* no ACK on transmission: no other node on the bus */
+#define GC_CAN_ERR_CRTL   0x00000004u /* controller problems (error passive/warning, rx/tx overflow) */
+#define GC_CAN_ERR_ACK    0x00000020u /* no ACK on transmission: no other node on the bus */
 #define GC_CAN_ERR_BUSOFF 0x00000040u /* bus off */
 
 /* Result codes of gc_can_send (besides 0 = queued for transmission and other negative errno values). */
@@ -123,11 +123,11 @@ typedef struct gc_can_fake_ring {
 } gc_can_fake_ring;
 
 typedef struct gc_can_fake {
-    gc_can_transport tp;    /* use &fk->tp */
-    gc_can_fake_ring tx;    /* frames the master sent; the test takes them with gc_can_fake_take */
-    gc_can_fake_ring rx;    /* frames for the master to receive; the test puts them with gc_can_fake_inject */
-    int send_errno;         /* when non-zero, every send fails with -send_errno (tests of error paths) */
-    int recv_errno;         /* when non-zero, every receive fails with -recv_errno */
+    gc_can_transport tp;     /* use &fk->tp */
+    gc_can_fake_ring tx;     /* frames the master sent; the test takes them with gc_can_fake_take */
+    gc_can_fake_ring rx;     /* frames for the master to receive; the test puts them with gc_can_fake_inject */
+    int send_errno;          /* when non-zero, every send fails with -send_errno (tests of error paths) */
+    int recv_errno;          /* when non-zero, every receive fails with -recv_errno */
     uint64_t inject_dropped; /* frames injected into a full rx ring (also counted as rx_overflow) */
 } gc_can_fake;
 

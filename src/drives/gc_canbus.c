@@ -20,12 +20,18 @@ double gc_canbus_startup_bound_s(const gc_canbus_params *params)
 const char *gc_canbus_phase_name(gc_canbus_phase ph)
 {
     switch (ph) {
-    case GC_CANBUS_RESET: return "reset";
-    case GC_CANBUS_BOOT: return "boot";
-    case GC_CANBUS_CONFIG: return "config";
-    case GC_CANBUS_START: return "start";
-    case GC_CANBUS_RUNNING: return "running";
-    case GC_CANBUS_ERROR: return "error";
+    case GC_CANBUS_RESET:
+        return "reset";
+    case GC_CANBUS_BOOT:
+        return "boot";
+    case GC_CANBUS_CONFIG:
+        return "config";
+    case GC_CANBUS_START:
+        return "start";
+    case GC_CANBUS_RUNNING:
+        return "running";
+    case GC_CANBUS_ERROR:
+        return "error";
     }
     return "unknown";
 }
@@ -45,11 +51,15 @@ static void nodes_reset(gc_canbus *bus)
 
 const char *gc_canbus_field_name(gc_canbus_field f)
 {
-    static const char *const NAMES[GC_CANBUS_F_COUNT] = {
-        [GC_CANBUS_F_OK] = "", [GC_CANBUS_F_NODE_IDS] = "node_ids", [GC_CANBUS_F_COUNTS_PER_M] = "counts_per_m",
-        [GC_CANBUS_F_SYNC_PERIOD] = "sync_period_us", [GC_CANBUS_F_HEARTBEAT_PRODUCER] = "heartbeat_producer_ms",
-        [GC_CANBUS_F_HEARTBEAT_TIMEOUT] = "heartbeat_timeout_ms", [GC_CANBUS_F_SDO_TIMEOUT] = "sdo_timeout_ms",
-        [GC_CANBUS_F_FOLLOWING_ERROR] = "following_error_max_m", [GC_CANBUS_F_STROKE] = "leg_min_m/leg_max_m"};
+    static const char *const NAMES[GC_CANBUS_F_COUNT] = {[GC_CANBUS_F_OK] = "",
+                                                         [GC_CANBUS_F_NODE_IDS] = "node_ids",
+                                                         [GC_CANBUS_F_COUNTS_PER_M] = "counts_per_m",
+                                                         [GC_CANBUS_F_SYNC_PERIOD] = "sync_period_us",
+                                                         [GC_CANBUS_F_HEARTBEAT_PRODUCER] = "heartbeat_producer_ms",
+                                                         [GC_CANBUS_F_HEARTBEAT_TIMEOUT] = "heartbeat_timeout_ms",
+                                                         [GC_CANBUS_F_SDO_TIMEOUT] = "sdo_timeout_ms",
+                                                         [GC_CANBUS_F_FOLLOWING_ERROR] = "following_error_max_m",
+                                                         [GC_CANBUS_F_STROKE] = "leg_min_m/leg_max_m"};
     return (unsigned)f < GC_CANBUS_F_COUNT ? NAMES[f] : "?";
 }
 
@@ -61,8 +71,8 @@ static gc_canbus_field check_nodes(const gc_canbus_params *p, char *err, size_t 
                    GC_CANBUS_F_NODE_IDS;
         for (int j = 0; j < i; j++)
             if (p->node_ids[j] == p->node_ids[i])
-                return gc_errf(err, err_len, "node %u is given twice (legs %d and %d)", (unsigned)p->node_ids[i],
-                               j + 1, i + 1),
+                return gc_errf(err, err_len, "node %u is given twice (legs %d and %d)", (unsigned)p->node_ids[i], j + 1,
+                               i + 1),
                        GC_CANBUS_F_NODE_IDS;
     }
     return GC_CANBUS_F_OK;
@@ -124,8 +134,7 @@ gc_canbus_field gc_canbus_check(const gc_canbus_params *p, char *err, size_t err
     return GC_CANBUS_F_OK;
 }
 
-int gc_canbus_init(gc_canbus *bus, gc_can_transport *t, const gc_canbus_params *params, char *err,
-                   size_t err_len)
+int gc_canbus_init(gc_canbus *bus, gc_can_transport *t, const gc_canbus_params *params, char *err, size_t err_len)
 {
     if (!bus || !t || !params)
         return gc_errf(err, err_len, "canbus: NULL argument"), -EINVAL;
@@ -268,11 +277,20 @@ static void route(gc_canbus *bus, const gc_can_frame *f, uint64_t now_us)
     int used = 0;
     if (i >= 0) {
         switch (k) {
-        case GC_CO_TPDO1: used = rx_tpdo1(bus, i, f); break;
-        case GC_CO_SDO_RESPONSE: used = gc_sdo_rx(&bus->sdo, f, now_us); break;
-        case GC_CO_HEARTBEAT: used = rx_heartbeat(bus, i, f, now_us); break;
-        case GC_CO_EMCY: used = rx_emcy(bus, i, f); break;
-        default: break;
+        case GC_CO_TPDO1:
+            used = rx_tpdo1(bus, i, f);
+            break;
+        case GC_CO_SDO_RESPONSE:
+            used = gc_sdo_rx(&bus->sdo, f, now_us);
+            break;
+        case GC_CO_HEARTBEAT:
+            used = rx_heartbeat(bus, i, f, now_us);
+            break;
+        case GC_CO_EMCY:
+            used = rx_emcy(bus, i, f);
+            break;
+        default:
+            break;
         }
     }
     if (!used)
@@ -284,8 +302,13 @@ static void route(gc_canbus *bus, const gc_can_frame *f, uint64_t now_us)
 static int config_begin(gc_canbus *bus)
 {
     char why[224];
-    gc_co_csp_params cp = {bus->p.sync_period_us, bus->p.heartbeat_producer_ms, bus->p.write_sync_period,
-                           bus->p.write_limits, bus->limit_min, bus->limit_max, bus->window};
+    gc_co_csp_params cp = {bus->p.sync_period_us,
+                           bus->p.heartbeat_producer_ms,
+                           bus->p.write_sync_period,
+                           bus->p.write_limits,
+                           bus->limit_min,
+                           bus->limit_max,
+                           bus->window};
     for (int i = 0; i < GC_CANBUS_NODES; i++) {
         gc_sdo_clear(&bus->sdo, bus->p.node_ids[i]);
         if (gc_co_csp_startup(&bus->sdo, bus->p.node_ids[i], &cp, why, sizeof why) != 0) {

@@ -59,7 +59,7 @@
 #include "drives/gc_sdo.h"
 #include "drives/gc_cia402.h"
 
-#define GC_CANBUS_RX_PER_CYCLE 32     /* frames drained per cycle: 6 TPDO1 + heartbeats, EMCY, SDO, slack */
+#define GC_CANBUS_RX_PER_CYCLE     32 /* frames drained per cycle: 6 TPDO1 + heartbeats, EMCY, SDO, slack */
 #define GC_CANBUS_MAX_TX_PER_CYCLE 12 /* CONFIG: 6 SDO requests + 6 timeout aborts; RUNNING: 7; NMT: 1 */
 
 typedef enum gc_canbus_phase {
@@ -73,35 +73,35 @@ typedef enum gc_canbus_phase {
 
 typedef struct gc_canbus_status {
     gc_canbus_phase phase;
-    int drives_ready;                  /* every drive in Operation enabled and following */
-    int tracking;                      /* this cycle's targets are legs_m */
-    uint32_t drive_faults;             /* bit i = node_ids[i]: the OR of the causes below */
+    int drives_ready;      /* every drive in Operation enabled and following */
+    int tracking;          /* this cycle's targets are legs_m */
+    uint32_t drive_faults; /* bit i = node_ids[i]: the OR of the causes below */
     uint32_t fault_statusword, fault_emcy, fault_heartbeat, fault_nmt, fault_following, fault_tpdo,
-        fault_busoff;                  /* per-cause masks */
-    uint16_t emcy_code[GC_CANBUS_NODES];   /* last EMCY code per node (0 = none / reset) */
-    uint16_t statusword[GC_CANBUS_NODES];  /* latest TPDO1 statusword */
+        fault_busoff;                     /* per-cause masks */
+    uint16_t emcy_code[GC_CANBUS_NODES];  /* last EMCY code per node (0 = none / reset) */
+    uint16_t statusword[GC_CANBUS_NODES]; /* latest TPDO1 statusword */
     int32_t actual_counts[GC_CANBUS_NODES];
     double legs_actual_m[GC_CANBUS_NODES]; /* actual legs from the positions (valid once have_actual) */
     uint32_t have_actual;                  /* bit i: a TPDO1 of node i was seen */
     uint16_t controlword[GC_CANBUS_NODES]; /* sent this cycle (RUNNING) */
     int32_t target_counts[GC_CANBUS_NODES];
-    const char *message;               /* first start-up error, "" if none (points into the bus) */
-    unsigned attempt;                  /* start-up attempt, 1-based */
-    unsigned rx_frames, tx_frames;     /* this cycle */
-    uint64_t cycles;                   /* calls so far */
-    uint64_t tx_dropped;               /* frames this driver's sends dropped (full transmit queue) */
-    uint64_t rx_overflow;              /* frames the transport lost before we read them */
-    uint64_t rx_backlog_cycles;        /* cycles that left frames waiting (drain limit reached) */
-    uint64_t rx_ignored;               /* frames of no use (other COB-IDs, stray SDO responses) */
+    const char *message;           /* first start-up error, "" if none (points into the bus) */
+    unsigned attempt;              /* start-up attempt, 1-based */
+    unsigned rx_frames, tx_frames; /* this cycle */
+    uint64_t cycles;               /* calls so far */
+    uint64_t tx_dropped;           /* frames this driver's sends dropped (full transmit queue) */
+    uint64_t rx_overflow;          /* frames the transport lost before we read them */
+    uint64_t rx_backlog_cycles;    /* cycles that left frames waiting (drain limit reached) */
+    uint64_t rx_ignored;           /* frames of no use (other COB-IDs, stray SDO responses) */
 } gc_canbus_status;
 
 typedef struct gc_canbus_node {
     gc_cia402_drive drv;
     uint16_t statusword;
-    int32_t actual;          /* position actual, counts */
-    int32_t hold;            /* target while not tracking */
-    int32_t target;          /* last sent */
-    int32_t sent_hist[2];    /* targets sent one and two cycles ago */
+    int32_t actual;       /* position actual, counts */
+    int32_t hold;         /* target while not tracking */
+    int32_t target;       /* last sent */
+    int32_t sent_hist[2]; /* targets sent one and two cycles ago */
     uint16_t emcy;
     uint8_t have_tpdo, tpdo_fresh, booted, hb_op_seen, nmt_bad, follow_err;
     unsigned tpdo_missed;
@@ -120,24 +120,23 @@ typedef struct gc_canbus {
     uint64_t deadline_us, last_poll_us;
     int polled;
     uint64_t cycles, busoff_cycle;
-    uint32_t busoff_pending;  /* nodes still to be heard from after a bus-off */
-    int ready;                /* all ready as of the end of the last cycle */
-    int engaged;              /* all were ready with enable and legs; kept while enable and legs are */
+    uint32_t busoff_pending; /* nodes still to be heard from after a bus-off */
+    int ready;               /* all ready as of the end of the last cycle */
+    int engaged;             /* all were ready with enable and legs; kept while enable and legs are */
     uint64_t tx_dropped, rx_backlog_cycles, rx_ignored;
     unsigned tx_this;
-    char msg[256];            /* first start-up error */
+    char msg[256];                /* first start-up error */
     int32_t limit_min, limit_max; /* 0x607D, counts (write_limits) */
-    uint32_t window;          /* 0x6065, counts (write_limits) */
+    uint32_t window;              /* 0x6065, counts (write_limits) */
 } gc_canbus;
 
 /* Checks params (gc_canbus_check) and sets up the bus (phase RESET; the first cycle sends NMT reset communication). t
  * must outlive the bus. Returns 0 or -EINVAL with a message. */
-int gc_canbus_init(gc_canbus *bus, gc_can_transport *t, const gc_canbus_params *params, char *err,
-                   size_t err_len);
+int gc_canbus_init(gc_canbus *bus, gc_can_transport *t, const gc_canbus_params *params, char *err, size_t err_len);
 
 /* enable of gc_canbus_cycle */
-#define GC_CANBUS_DISABLE 0     /* every drive to switch on disabled (a fault stays latched) */
-#define GC_CANBUS_ENABLE 1      /* every drive to Operation enabled, a drive in fault reset first */
+#define GC_CANBUS_DISABLE     0 /* every drive to switch on disabled (a fault stays latched) */
+#define GC_CANBUS_ENABLE      1 /* every drive to Operation enabled, a drive in fault reset first */
 #define GC_CANBUS_ENABLE_KEEP 2 /* keep enabled what is not in fault; a drive in fault stays there */
 
 /* One motion step (see above). enable: GC_CANBUS_DISABLE, _ENABLE or _ENABLE_KEEP. legs_m: the commanded legs (may

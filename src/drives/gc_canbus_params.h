@@ -9,10 +9,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define GC_CANBUS_NODES 6
+#define GC_CANBUS_NODES                   6
 #define GC_CANBUS_BOOT_TIMEOUT_MS_DEFAULT 2000 /* boot_timeout_ms = 0: the default, ms */
-#define GC_CANBUS_TPDO_MISS_MAX_DEFAULT 10     /* tpdo_miss_max = 0: the default, cycles */
-#define GC_CANBUS_HEARTBEAT_FACTOR 1.5         /* heartbeat_timeout_ms >= this x heartbeat_producer_ms */
+#define GC_CANBUS_TPDO_MISS_MAX_DEFAULT   10   /* tpdo_miss_max = 0: the default, cycles */
+#define GC_CANBUS_HEARTBEAT_FACTOR        1.5  /* heartbeat_timeout_ms >= this x heartbeat_producer_ms */
 
 typedef struct gc_canbus_params {
     uint8_t node_ids[GC_CANBUS_NODES]; /* 1..127, distinct; node_ids[i] drives leg i */

@@ -9,7 +9,7 @@
 #include "util/gc_err.h"
 
 #define FR_IDLE 0u /* no fault reset under way */
-#define FR_LOW 1u  /* a 0x00 frame was sent: the next 0x80 is a rising edge */
+#define FR_LOW  1u /* a 0x00 frame was sent: the next 0x80 is a rising edge */
 #define FR_HIGH 2u /* 0x80 is being held */
 #define FR_WAIT 3u /* back to 0x00, waiting for the fault to clear */
 
@@ -37,15 +37,24 @@ gc_cia402_state gc_cia402_decode(uint16_t sw)
 const char *gc_cia402_state_name(gc_cia402_state s)
 {
     switch (s) {
-    case GC_402_NOT_READY: return "not ready to switch on";
-    case GC_402_SWITCH_ON_DISABLED: return "switch on disabled";
-    case GC_402_READY_TO_SWITCH_ON: return "ready to switch on";
-    case GC_402_SWITCHED_ON: return "switched on";
-    case GC_402_OPERATION_ENABLED: return "operation enabled";
-    case GC_402_QUICK_STOP_ACTIVE: return "quick stop active";
-    case GC_402_FAULT_REACTION_ACTIVE: return "fault reaction active";
-    case GC_402_FAULT: return "fault";
-    case GC_402_UNKNOWN: break;
+    case GC_402_NOT_READY:
+        return "not ready to switch on";
+    case GC_402_SWITCH_ON_DISABLED:
+        return "switch on disabled";
+    case GC_402_READY_TO_SWITCH_ON:
+        return "ready to switch on";
+    case GC_402_SWITCHED_ON:
+        return "switched on";
+    case GC_402_OPERATION_ENABLED:
+        return "operation enabled";
+    case GC_402_QUICK_STOP_ACTIVE:
+        return "quick stop active";
+    case GC_402_FAULT_REACTION_ACTIVE:
+        return "fault reaction active";
+    case GC_402_FAULT:
+        return "fault";
+    case GC_402_UNKNOWN:
+        break;
     }
     return "unknown";
 }
@@ -108,20 +117,27 @@ static uint16_t towards_enabled(gc_cia402_drive *d, gc_cia402_state s)
     }
     d->fr_phase = FR_IDLE;
     switch (s) {
-    case GC_402_SWITCH_ON_DISABLED: return GC_402_CW_SHUTDOWN;
-    case GC_402_READY_TO_SWITCH_ON: return GC_402_CW_SWITCH_ON;
+    case GC_402_SWITCH_ON_DISABLED:
+        return GC_402_CW_SHUTDOWN;
+    case GC_402_READY_TO_SWITCH_ON:
+        return GC_402_CW_SWITCH_ON;
     case GC_402_SWITCHED_ON:
-    case GC_402_OPERATION_ENABLED: return GC_402_CW_ENABLE_OPERATION;
-    default: return GC_402_CW_DISABLE_VOLTAGE; /* not ready, quick stop active, fault reaction active */
+    case GC_402_OPERATION_ENABLED:
+        return GC_402_CW_ENABLE_OPERATION;
+    default:
+        return GC_402_CW_DISABLE_VOLTAGE; /* not ready, quick stop active, fault reaction active */
     }
 }
 
 static uint16_t towards_disabled(gc_cia402_state s)
 {
     switch (s) {
-    case GC_402_OPERATION_ENABLED: return GC_402_CW_SWITCH_ON; /* disable operation */
-    case GC_402_SWITCHED_ON: return GC_402_CW_SHUTDOWN;
-    default: return GC_402_CW_DISABLE_VOLTAGE;
+    case GC_402_OPERATION_ENABLED:
+        return GC_402_CW_SWITCH_ON; /* disable operation */
+    case GC_402_SWITCHED_ON:
+        return GC_402_CW_SHUTDOWN;
+    default:
+        return GC_402_CW_DISABLE_VOLTAGE;
     }
 }
 
@@ -147,8 +163,7 @@ uint16_t gc_cia402_step(gc_cia402_drive *d, uint16_t statusword)
 
 /* ---- position scaling ---- */
 
-int gc_cia402_scale_init(gc_cia402_scale *s, double position_offset_m, double counts_per_m, char *err,
-                         size_t err_len)
+int gc_cia402_scale_init(gc_cia402_scale *s, double position_offset_m, double counts_per_m, char *err, size_t err_len)
 {
     memset(s, 0, sizeof *s);
     if (!isfinite(position_offset_m) || !isfinite(counts_per_m) || counts_per_m == 0.0)

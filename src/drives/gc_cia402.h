@@ -21,8 +21,8 @@
 #include <stdint.h>
 
 typedef enum gc_cia402_state {
-    GC_402_UNKNOWN = 0,           /* a statusword matching no state */
-    GC_402_NOT_READY,             /* not ready to switch on */
+    GC_402_UNKNOWN = 0, /* a statusword matching no state */
+    GC_402_NOT_READY,   /* not ready to switch on */
     GC_402_SWITCH_ON_DISABLED,
     GC_402_READY_TO_SWITCH_ON,
     GC_402_SWITCHED_ON,
@@ -33,20 +33,20 @@ typedef enum gc_cia402_state {
 } gc_cia402_state;
 
 /* Controlword commands */
-#define GC_402_CW_DISABLE_VOLTAGE 0x0000u
-#define GC_402_CW_QUICK_STOP 0x0002u
-#define GC_402_CW_SHUTDOWN 0x0006u
-#define GC_402_CW_SWITCH_ON 0x0007u /* also "disable operation" from operation enabled */
+#define GC_402_CW_DISABLE_VOLTAGE  0x0000u
+#define GC_402_CW_QUICK_STOP       0x0002u
+#define GC_402_CW_SHUTDOWN         0x0006u
+#define GC_402_CW_SWITCH_ON        0x0007u /* also "disable operation" from operation enabled */
 #define GC_402_CW_ENABLE_OPERATION 0x000Fu
-#define GC_402_CW_FAULT_RESET 0x0080u
+#define GC_402_CW_FAULT_RESET      0x0080u
 
 /* Statusword bits worth watching besides the state */
 #define GC_402_SW_VOLTAGE_ENABLED 0x0010u /* bit 4 */
-#define GC_402_SW_WARNING 0x0080u         /* bit 7 */
-#define GC_402_SW_REMOTE 0x0200u          /* bit 9: 0 = the drive ignores the controlword (local control) */
-#define GC_402_SW_TARGET_REACHED 0x0400u  /* bit 10 */
-#define GC_402_SW_CSP_FOLLOWING 0x1000u   /* bit 12 in CSP: the drive follows the target position */
-#define GC_402_SW_CSP_FOLLOW_ERR 0x2000u  /* bit 13 in CSP: following error */
+#define GC_402_SW_WARNING         0x0080u /* bit 7 */
+#define GC_402_SW_REMOTE          0x0200u /* bit 9: 0 = the drive ignores the controlword (local control) */
+#define GC_402_SW_TARGET_REACHED  0x0400u /* bit 10 */
+#define GC_402_SW_CSP_FOLLOWING   0x1000u /* bit 12 in CSP: the drive follows the target position */
+#define GC_402_SW_CSP_FOLLOW_ERR  0x2000u /* bit 13 in CSP: following error */
 
 /* The state a statusword shows. */
 gc_cia402_state gc_cia402_decode(uint16_t statusword);
@@ -64,13 +64,13 @@ typedef enum gc_cia402_target {
 
 typedef struct gc_cia402_drive {
     gc_cia402_target target;
-    gc_cia402_state state;     /* as of the last step */
-    uint16_t controlword;      /* last controlword returned */
-    uint8_t fr_phase;          /* fault reset: 0 idle, 1 low frame sent, 2 bit 7 held, 3 waiting */
-    uint8_t fr_hold_cycles;    /* cycles 0x80 is held (>= 1) */
-    uint16_t fr_wait_cycles;   /* 0x00 frames between a hold and the next edge while the fault stays */
-    uint16_t fr_count;         /* cycles spent in the current phase */
-    uint32_t fault_resets;     /* rising edges issued since init (a supervisor can cap retries) */
+    gc_cia402_state state;   /* as of the last step */
+    uint16_t controlword;    /* last controlword returned */
+    uint8_t fr_phase;        /* fault reset: 0 idle, 1 low frame sent, 2 bit 7 held, 3 waiting */
+    uint8_t fr_hold_cycles;  /* cycles 0x80 is held (>= 1) */
+    uint16_t fr_wait_cycles; /* 0x00 frames between a hold and the next edge while the fault stays */
+    uint16_t fr_count;       /* cycles spent in the current phase */
+    uint32_t fault_resets;   /* rising edges issued since init (a supervisor can cap retries) */
 } gc_cia402_drive;
 
 /* Starts with target DISABLED and controlword 0x00. fr_hold_cycles (0 means 2, so one dropped RPDO
@@ -98,8 +98,7 @@ typedef struct gc_cia402_scale {
 } gc_cia402_scale;
 
 /* Checks the scale (finite, counts_per_m != 0). Returns 0 or -EINVAL with a message. */
-int gc_cia402_scale_init(gc_cia402_scale *s, double position_offset_m, double counts_per_m, char *err,
-                         size_t err_len);
+int gc_cia402_scale_init(gc_cia402_scale *s, double position_offset_m, double counts_per_m, char *err, size_t err_len);
 
 /* target = round((leg_m - position_offset_m) * counts_per_m) (half away from zero) as int32. Returns 0,
  * 1 when the result was saturated to INT32_MIN / INT32_MAX (never wrapped), or -EDOM for a non-finite

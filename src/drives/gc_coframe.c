@@ -59,13 +59,27 @@ gc_co_kind gc_co_classify(const gc_can_frame *f, uint8_t *node)
         } else if (nid != 0) {
             n = (uint8_t)nid;
             switch (fn) {
-            case GC_CO_COB_EMCY: k = GC_CO_EMCY; break;
-            case GC_CO_COB_TPDO1: k = GC_CO_TPDO1; break;
-            case GC_CO_COB_RPDO1: k = GC_CO_RPDO1; break;
-            case GC_CO_COB_SDO_RESP: k = GC_CO_SDO_RESPONSE; break;
-            case GC_CO_COB_SDO_REQ: k = GC_CO_SDO_REQUEST; break;
-            case GC_CO_COB_HEARTBEAT: k = GC_CO_HEARTBEAT; break;
-            default: n = 0; break;
+            case GC_CO_COB_EMCY:
+                k = GC_CO_EMCY;
+                break;
+            case GC_CO_COB_TPDO1:
+                k = GC_CO_TPDO1;
+                break;
+            case GC_CO_COB_RPDO1:
+                k = GC_CO_RPDO1;
+                break;
+            case GC_CO_COB_SDO_RESP:
+                k = GC_CO_SDO_RESPONSE;
+                break;
+            case GC_CO_COB_SDO_REQ:
+                k = GC_CO_SDO_REQUEST;
+                break;
+            case GC_CO_COB_HEARTBEAT:
+                k = GC_CO_HEARTBEAT;
+                break;
+            default:
+                n = 0;
+                break;
             }
         }
     }
@@ -156,28 +170,48 @@ const char *gc_co_emcy_text(uint16_t code)
         if (exact[i].code == code)
             return exact[i].text;
     switch (code >> 8) {
-    case 0x00: return "error reset (with data)";
-    case 0x10: return "generic error (class)";
-    case 0x21: return "current, device input side (class)";
-    case 0x22: return "current inside the device (class)";
-    case 0x23: return "current, device output side (class)";
-    case 0x81: return "communication (class)";
-    case 0x82: return "protocol error (class)";
-    case 0x86: return "positioning controller (class)";
-    case 0xF0: return "additional functions (class)";
-    case 0xFF: return "device specific";
-    default: break;
+    case 0x00:
+        return "error reset (with data)";
+    case 0x10:
+        return "generic error (class)";
+    case 0x21:
+        return "current, device input side (class)";
+    case 0x22:
+        return "current inside the device (class)";
+    case 0x23:
+        return "current, device output side (class)";
+    case 0x81:
+        return "communication (class)";
+    case 0x82:
+        return "protocol error (class)";
+    case 0x86:
+        return "positioning controller (class)";
+    case 0xF0:
+        return "additional functions (class)";
+    case 0xFF:
+        return "device specific";
+    default:
+        break;
     }
     switch (code >> 12) {
-    case 0x2: return "current (class)";
-    case 0x3: return "voltage (class)";
-    case 0x4: return "temperature (class)";
-    case 0x5: return "device hardware (class)";
-    case 0x6: return "device software (class)";
-    case 0x7: return "additional modules (class)";
-    case 0x8: return "monitoring (class)";
-    case 0x9: return "external error (class)";
-    default: return "unknown error code";
+    case 0x2:
+        return "current (class)";
+    case 0x3:
+        return "voltage (class)";
+    case 0x4:
+        return "temperature (class)";
+    case 0x5:
+        return "device hardware (class)";
+    case 0x6:
+        return "device software (class)";
+    case 0x7:
+        return "additional modules (class)";
+    case 0x8:
+        return "monitoring (class)";
+    case 0x9:
+        return "external error (class)";
+    default:
+        return "unknown error code";
     }
 }
 
@@ -196,11 +230,16 @@ int gc_co_decode_heartbeat(const gc_can_frame *f, uint8_t *node, uint8_t *state)
 const char *gc_co_nmt_state_text(uint8_t state)
 {
     switch (state) {
-    case GC_CO_HB_BOOTUP: return "boot-up";
-    case GC_CO_HB_STOPPED: return "stopped";
-    case GC_CO_HB_OPERATIONAL: return "operational";
-    case GC_CO_HB_PREOP: return "pre-operational";
-    default: return "unknown";
+    case GC_CO_HB_BOOTUP:
+        return "boot-up";
+    case GC_CO_HB_STOPPED:
+        return "stopped";
+    case GC_CO_HB_OPERATIONAL:
+        return "operational";
+    case GC_CO_HB_PREOP:
+        return "pre-operational";
+    default:
+        return "unknown";
     }
 }
 
@@ -220,8 +259,8 @@ int gc_co_check_ids(const uint8_t *ids, int n, const char *who, char *err, size_
     return 0;
 }
 
-int gc_co_hb_init(gc_co_hb *hb, const uint8_t *node_ids, int n, uint32_t timeout_ms, uint64_t start_us,
-                  char *err, size_t err_len)
+int gc_co_hb_init(gc_co_hb *hb, const uint8_t *node_ids, int n, uint32_t timeout_ms, uint64_t start_us, char *err,
+                  size_t err_len)
 {
     memset(hb, 0, sizeof *hb);
     const int rc = gc_co_check_ids(node_ids, n, "heartbeat consumer", err, err_len);
@@ -311,8 +350,7 @@ unsigned gc_co_frame_bits_worst(unsigned n_bytes)
 int gc_co_busload_compute(const gc_co_busload_cfg *cfg, gc_co_busload *out, char *err, size_t err_len)
 {
     memset(out, 0, sizeof *out);
-    if (!(cfg->bitrate_bps > 0.0) || !isfinite(cfg->bitrate_bps) || !(cfg->cycle_hz > 0.0) ||
-        !isfinite(cfg->cycle_hz))
+    if (!(cfg->bitrate_bps > 0.0) || !isfinite(cfg->bitrate_bps) || !(cfg->cycle_hz > 0.0) || !isfinite(cfg->cycle_hz))
         return gc_errf(err, err_len, "bus load: bit rate %g bit/s and cycle rate %g Hz must be positive",
                        cfg->bitrate_bps, cfg->cycle_hz),
                -EINVAL;

@@ -28,27 +28,27 @@
 #define GC_CO_MAX_NODES 16 /* drives one client / consumer handles */
 
 /* COB-ID function codes */
-#define GC_CO_COB_NMT 0x000u
-#define GC_CO_COB_SYNC 0x080u
-#define GC_CO_COB_EMCY 0x080u
-#define GC_CO_COB_TPDO1 0x180u
-#define GC_CO_COB_RPDO1 0x200u
-#define GC_CO_COB_SDO_RESP 0x580u
-#define GC_CO_COB_SDO_REQ 0x600u
+#define GC_CO_COB_NMT       0x000u
+#define GC_CO_COB_SYNC      0x080u
+#define GC_CO_COB_EMCY      0x080u
+#define GC_CO_COB_TPDO1     0x180u
+#define GC_CO_COB_RPDO1     0x200u
+#define GC_CO_COB_SDO_RESP  0x580u
+#define GC_CO_COB_SDO_REQ   0x600u
 #define GC_CO_COB_HEARTBEAT 0x700u
 
 /* NMT commands */
-#define GC_CO_NMT_START 0x01u
-#define GC_CO_NMT_STOP 0x02u
-#define GC_CO_NMT_PREOP 0x80u
+#define GC_CO_NMT_START      0x01u
+#define GC_CO_NMT_STOP       0x02u
+#define GC_CO_NMT_PREOP      0x80u
 #define GC_CO_NMT_RESET_NODE 0x81u
 #define GC_CO_NMT_RESET_COMM 0x82u
 
 /* Heartbeat (NMT) states */
-#define GC_CO_HB_BOOTUP 0x00u
-#define GC_CO_HB_STOPPED 0x04u
+#define GC_CO_HB_BOOTUP      0x00u
+#define GC_CO_HB_STOPPED     0x04u
 #define GC_CO_HB_OPERATIONAL 0x05u
-#define GC_CO_HB_PREOP 0x7Fu
+#define GC_CO_HB_PREOP       0x7Fu
 
 /* What a received frame is (gc_co_classify). */
 typedef enum gc_co_kind {
@@ -105,12 +105,12 @@ const char *gc_co_nmt_state_text(uint8_t state);
 
 typedef struct gc_co_hb_node {
     uint8_t id;
-    uint8_t state;      /* last heartbeat state; GC_CO_HB_BOOTUP until one is seen */
-    uint8_t seen;       /* at least one heartbeat since init */
-    uint8_t timed_out;  /* latched by gc_co_hb_check until the next heartbeat */
-    uint64_t last_us;   /* time of the last heartbeat (or of init), us */
-    uint32_t bootups;   /* boot-up messages seen (a boot-up after init means the node reset) */
-    uint32_t timeouts;  /* times a timeout was detected */
+    uint8_t state;     /* last heartbeat state; GC_CO_HB_BOOTUP until one is seen */
+    uint8_t seen;      /* at least one heartbeat since init */
+    uint8_t timed_out; /* latched by gc_co_hb_check until the next heartbeat */
+    uint64_t last_us;  /* time of the last heartbeat (or of init), us */
+    uint32_t bootups;  /* boot-up messages seen (a boot-up after init means the node reset) */
+    uint32_t timeouts; /* times a timeout was detected */
 } gc_co_hb_node;
 
 typedef struct gc_co_hb {
@@ -121,8 +121,8 @@ typedef struct gc_co_hb {
 
 /* Watches node_ids[0..n-1] with a consumer timeout (ms; typically 1.5..2x the producer time). A node
  * never heard from times out timeout_ms after start_us. Returns 0 or -EINVAL with a message. */
-int gc_co_hb_init(gc_co_hb *hb, const uint8_t *node_ids, int n, uint32_t timeout_ms, uint64_t start_us,
-                  char *err, size_t err_len);
+int gc_co_hb_init(gc_co_hb *hb, const uint8_t *node_ids, int n, uint32_t timeout_ms, uint64_t start_us, char *err,
+                  size_t err_len);
 /* Feeds a received frame: returns 1 when it was the heartbeat of a watched node (recorded), else 0. */
 int gc_co_hb_rx(gc_co_hb *hb, const gc_can_frame *f, uint64_t now_us);
 /* Bit i set when node[i] (the i-th of node_ids) has sent no heartbeat for longer than the timeout. */
@@ -153,8 +153,8 @@ typedef struct gc_co_busload_cfg {
 } gc_co_busload_cfg;
 
 typedef struct gc_co_busload {
-    double nominal_pct, worst_pct;         /* bus load, % of the bit rate */
-    double nominal_bits_s, worst_bits_s;   /* bits per second */
+    double nominal_pct, worst_pct;               /* bus load, % of the bit rate */
+    double nominal_bits_s, worst_bits_s;         /* bits per second */
     double cycle_bits_nominal, cycle_bits_worst; /* SYNC + PDO bits of one cycle */
 } gc_co_busload;
 

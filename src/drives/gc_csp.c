@@ -49,15 +49,17 @@ int gc_co_csp_startup(gc_sdo_client *c, uint8_t node, const gc_co_csp_params *p,
                        (unsigned)node, need, s->count),
                -ENOSPC;
     const uint32_t all = 0xFFFFFFFFu, cob = 0xBFFFFFFFu; /* COB-ID entries: bit 30 (RTR allowed) ignored */
-    const uint32_t expo_u = (uint32_t)(uint8_t)expo;    /* INTEGER8 two's complement */
+    const uint32_t expo_u = (uint32_t)(uint8_t)expo;     /* INTEGER8 two's complement */
     const gc_sdo_req seq[] = {
         {GC_SDO_WRITE, 1, 0x6060, 0x00, 8, 0, NULL, "modes of operation = 8 (CSP)"},
         {GC_SDO_WRITE, 1, 0x60C2, 0x01, mant, 0, NULL, "interpolation period value"},
         {GC_SDO_WRITE, 1, 0x60C2, 0x02, expo_u, 0, NULL, "interpolation period index (10^x s)"},
         {GC_SDO_WRITE, 4, 0x1006, 0x00, p->sync_period_us, 0, NULL, "communication cycle period, us"},
         {GC_SDO_WRITE, 2, 0x1017, 0x00, p->heartbeat_ms, 0, NULL, "producer heartbeat time, ms"},
-        {GC_SDO_WRITE, 4, 0x607D, 0x01, (uint32_t)p->position_min_counts, 0, NULL, "software position limit min, counts"},
-        {GC_SDO_WRITE, 4, 0x607D, 0x02, (uint32_t)p->position_max_counts, 0, NULL, "software position limit max, counts"},
+        {GC_SDO_WRITE, 4, 0x607D, 0x01, (uint32_t)p->position_min_counts, 0, NULL,
+         "software position limit min, counts"},
+        {GC_SDO_WRITE, 4, 0x607D, 0x02, (uint32_t)p->position_max_counts, 0, NULL,
+         "software position limit max, counts"},
         {GC_SDO_WRITE, 4, 0x6065, 0x00, p->following_window_counts, 0, NULL, "following error window, counts"},
         {GC_SDO_VERIFY, 0, 0x1600, 0x00, 2, 0xFFu, NULL, "RPDO1 mapping: number of entries"},
         {GC_SDO_VERIFY, 0, 0x1600, 0x01, 0x60400010u, all, NULL, "RPDO1 mapping 1: controlword 0x6040, 16 bit"},

@@ -9,12 +9,12 @@
 #include "drives/gc_sdo.h"
 
 typedef struct gc_co_csp_params {
-    uint32_t sync_period_us;      /* SYNC cycle, us (2000 at 500 Hz) */
-    uint16_t heartbeat_ms;        /* producer heartbeat 0x1017, ms (0 = off) */
-    int write_sync_period;        /* also write 0x1006 = sync_period_us (for drives that check SYNC) */
-    int write_limits;             /* also write the drive's own protections (below) */
-    int32_t position_min_counts;  /* 0x607D:01 software position limit min, counts (< max) */
-    int32_t position_max_counts;  /* 0x607D:02 software position limit max, counts */
+    uint32_t sync_period_us;          /* SYNC cycle, us (2000 at 500 Hz) */
+    uint16_t heartbeat_ms;            /* producer heartbeat 0x1017, ms (0 = off) */
+    int write_sync_period;            /* also write 0x1006 = sync_period_us (for drives that check SYNC) */
+    int write_limits;                 /* also write the drive's own protections (below) */
+    int32_t position_min_counts;      /* 0x607D:01 software position limit min, counts (< max) */
+    int32_t position_max_counts;      /* 0x607D:02 software position limit max, counts */
     uint32_t following_window_counts; /* 0x6065:00 following error window, counts (> 0) */
 } gc_co_csp_params;
 

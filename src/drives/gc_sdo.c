@@ -65,15 +65,21 @@ static int sdo_request(gc_can_frame *f, uint8_t node, uint8_t cmd, uint16_t inde
     return 0;
 }
 
-int gc_sdo_encode_download(gc_can_frame *f, uint8_t node, uint16_t index, uint8_t sub, uint8_t size,
-                           uint32_t value)
+int gc_sdo_encode_download(gc_can_frame *f, uint8_t node, uint16_t index, uint8_t sub, uint8_t size, uint32_t value)
 {
     uint8_t cmd;
     switch (size) {
-    case 1: cmd = 0x2F; break;
-    case 2: cmd = 0x2B; break;
-    case 4: cmd = 0x23; break;
-    default: return -EINVAL;
+    case 1:
+        cmd = 0x2F;
+        break;
+    case 2:
+        cmd = 0x2B;
+        break;
+    case 4:
+        cmd = 0x23;
+        break;
+    default:
+        return -EINVAL;
     }
     if (sdo_request(f, node, cmd, index, sub) != 0)
         return -EINVAL;
@@ -103,8 +109,8 @@ gc_sdo_node *gc_sdo_find(gc_sdo_client *c, uint8_t node)
     return NULL;
 }
 
-int gc_sdo_init(gc_sdo_client *c, gc_can_transport *tp, const uint8_t *node_ids, int n, uint32_t timeout_ms,
-                char *err, size_t err_len)
+int gc_sdo_init(gc_sdo_client *c, gc_can_transport *tp, const uint8_t *node_ids, int n, uint32_t timeout_ms, char *err,
+                size_t err_len)
 {
     memset(c, 0, sizeof *c);
     const int rc = gc_co_check_ids(node_ids, n, "SDO client", err, err_len);
@@ -138,25 +144,22 @@ int gc_sdo_queue(gc_sdo_client *c, uint8_t node, const gc_sdo_req *r, char *err,
                        (unsigned)r->size),
                -EINVAL;
     if (s->error)
-        return gc_errf(err, err_len, "SDO: node %u is in error (%s); clear it first", (unsigned)node, s->msg),
-               -EBUSY;
+        return gc_errf(err, err_len, "SDO: node %u is in error (%s); clear it first", (unsigned)node, s->msg), -EBUSY;
     if (s->count >= GC_SDO_QUEUE)
-        return gc_errf(err, err_len, "SDO: node %u: queue full (%d requests)", (unsigned)node, GC_SDO_QUEUE),
-               -ENOSPC;
+        return gc_errf(err, err_len, "SDO: node %u: queue full (%d requests)", (unsigned)node, GC_SDO_QUEUE), -ENOSPC;
     s->q[(s->head + s->count) % GC_SDO_QUEUE] = *r;
     s->count++;
     return 0;
 }
 
-int gc_sdo_write(gc_sdo_client *c, uint8_t node, uint16_t index, uint8_t sub, uint8_t size, uint32_t value,
-                 char *err, size_t err_len)
+int gc_sdo_write(gc_sdo_client *c, uint8_t node, uint16_t index, uint8_t sub, uint8_t size, uint32_t value, char *err,
+                 size_t err_len)
 {
     const gc_sdo_req r = {.op = GC_SDO_WRITE, .size = size, .index = index, .sub = sub, .value = value};
     return gc_sdo_queue(c, node, &r, err, err_len);
 }
 
-int gc_sdo_read(gc_sdo_client *c, uint8_t node, uint16_t index, uint8_t sub, uint32_t *dest, char *err,
-                size_t err_len)
+int gc_sdo_read(gc_sdo_client *c, uint8_t node, uint16_t index, uint8_t sub, uint32_t *dest, char *err, size_t err_len)
 {
     const gc_sdo_req r = {.op = GC_SDO_READ, .index = index, .sub = sub, .dest = dest};
     return gc_sdo_queue(c, node, &r, err, err_len);
@@ -172,9 +175,8 @@ int gc_sdo_verify(gc_sdo_client *c, uint8_t node, uint16_t index, uint8_t sub, u
 /* "node 3: SDO write 0x6060:00 (modes of operation)" */
 static int req_name(char *buf, size_t len, const gc_sdo_node *s, const gc_sdo_req *r)
 {
-    return snprintf(buf, len, "node %u: SDO %s 0x%04X:%02X%s%s%s", (unsigned)s->id, op_name(r->op),
-                    (unsigned)r->index, (unsigned)r->sub, r->what ? " (" : "", r->what ? r->what : "",
-                    r->what ? ")" : "");
+    return snprintf(buf, len, "node %u: SDO %s 0x%04X:%02X%s%s%s", (unsigned)s->id, op_name(r->op), (unsigned)r->index,
+                    (unsigned)r->sub, r->what ? " (" : "", r->what ? r->what : "", r->what ? ")" : "");
 }
 
 static void node_fail(gc_sdo_node *s, int code, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
@@ -218,8 +220,7 @@ int gc_sdo_poll(gc_sdo_client *c, uint64_t now_us)
                 if (gc_sdo_encode_abort(&ab, s->id, r->index, r->sub, SDO_ABORT_TIMEOUT) == 0)
                     (void)gc_can_send(c->tp, &ab); /* best effort: tell the drive we gave up */
                 s->abort_code = SDO_ABORT_TIMEOUT;
-                node_fail(s, GC_SDO_ETIMEOUT, "timed out: no response within %u ms",
-                          (unsigned)(c->timeout_us / 1000u));
+                node_fail(s, GC_SDO_ETIMEOUT, "timed out: no response within %u ms", (unsigned)(c->timeout_us / 1000u));
                 continue;
             }
             busy++;
@@ -271,8 +272,7 @@ int gc_sdo_rx(gc_sdo_client *c, const gc_can_frame *f, uint64_t now_us)
     if (cmd == 0x80) {
         const uint32_t code = gc_co_get_u32(d + 4);
         s->abort_code = code;
-        node_fail(s, GC_SDO_EABORT, "aborted by the drive with 0x%08X (%s)", (unsigned)code,
-                  gc_sdo_abort_text(code));
+        node_fail(s, GC_SDO_EABORT, "aborted by the drive with 0x%08X (%s)", (unsigned)code, gc_sdo_abort_text(code));
         return 1;
     }
     if (r->op == GC_SDO_WRITE) {

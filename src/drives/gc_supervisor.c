@@ -148,8 +148,8 @@ static uint32_t fault_legs(const gc_supervisor *s, const gc_canbus_status *st)
     uint32_t legs = st->drive_faults | connect_timeout_legs(s, st);
     if (state == GUSTCUE_STATE_CONNECTING && s->connecting_s < GC_SUPERVISOR_FAULT_RESET_S) {
         /* the enable sequence is resetting the drives' own faults: those alone do not count yet */
-        const uint32_t other = st->fault_heartbeat | st->fault_nmt | st->fault_tpdo | st->fault_following |
-                               st->fault_busoff;
+        const uint32_t other =
+            st->fault_heartbeat | st->fault_nmt | st->fault_tpdo | st->fault_following | st->fault_busoff;
         legs &= ~((st->fault_statusword | st->fault_emcy) & ~other);
     }
     return legs & ALL_LEGS;
@@ -211,9 +211,9 @@ void gc_supervisor_step_drives(gc_supervisor *s, const gc_supervisor_host *host,
     latch(s, before, now_bits, bus, out);
     out->idle_legs = in.idle_legs;
     /* faults are reset (by the enable sequence) only in CONNECTING: after create() or the host's RESET */
-    out->bus_enable = !out->enable_drives                       ? GC_CANBUS_DISABLE
+    out->bus_enable = !out->enable_drives                    ? GC_CANBUS_DISABLE
                       : s->state == GUSTCUE_STATE_CONNECTING ? GC_CANBUS_ENABLE
-                                                               : GC_CANBUS_ENABLE_KEEP;
+                                                             : GC_CANBUS_ENABLE_KEEP;
 }
 
 int gc_supervisor_at_rest(const gc_supervisor *s, const gc_canbus_status *bus)

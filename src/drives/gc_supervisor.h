@@ -49,57 +49,57 @@
 #define GC_SUPERVISOR_ENABLE_S 1.0
 
 typedef struct gc_supervisor_params {
-    int with_drives;                  /* 0: no drives (CAN disabled) */
-    double park_legs_m[GC_LEGS];      /* the park pose, m */
-    double neutral_legs_m[GC_LEGS];   /* the neutral pose, m */
-    double ramp_speed_mps;            /* engage and park ramps, m/s */
-    double watchdog_s;                /* host silence that parks, s */
-    double settle_m;                  /* a leg within this of its ramp target has arrived, m */
-    double step_s;                    /* gc_supervisor_step_drives: the motion step, s */
-    double startup_bound_s;           /* gc_supervisor_step_drives: the longest start-up of the bus
+    int with_drives;                /* 0: no drives (CAN disabled) */
+    double park_legs_m[GC_LEGS];    /* the park pose, m */
+    double neutral_legs_m[GC_LEGS]; /* the neutral pose, m */
+    double ramp_speed_mps;          /* engage and park ramps, m/s */
+    double watchdog_s;              /* host silence that parks, s */
+    double settle_m;                /* a leg within this of its ramp target has arrived, m */
+    double step_s;                  /* gc_supervisor_step_drives: the motion step, s */
+    double startup_bound_s;         /* gc_supervisor_step_drives: the longest start-up of the bus
                                        * (gc_canbus_startup_bound_s), s */
 } gc_supervisor_params;
 
 typedef struct gc_supervisor_in {
-    int drives_ready;                 /* every drive in Operation enabled */
-    uint32_t drive_faults;            /* a bit per drive, 0 = none */
-    double since_host_s;              /* time since the last host frame, s */
-    int paused, reset, shutdown;      /* host flags / destroy */
-    const double *legs_m;             /* the legs commanded last step, m */
-    uint32_t idle_legs;               /* bit i: leg i's drive is not enabled (it stays where it is), so
+    int drives_ready;            /* every drive in Operation enabled */
+    uint32_t drive_faults;       /* a bit per drive, 0 = none */
+    double since_host_s;         /* time since the last host frame, s */
+    int paused, reset, shutdown; /* host flags / destroy */
+    const double *legs_m;        /* the legs commanded last step, m */
+    uint32_t idle_legs;          /* bit i: leg i's drive is not enabled (it stays where it is), so
                                        * it does not hold up the end of a ramp */
 } gc_supervisor_in;
 
 typedef struct gc_supervisor_out {
-    uint32_t state;                   /* enum gustcue_state */
-    int run_chain;                    /* 1: the motion chain runs and its legs are the target */
-    int reset_chain;                  /* 1: hold the chain at reset this step */
-    int enable_drives;                /* 1: bring/keep the drives in Operation enabled */
-    const double *target_legs_m;      /* when not run_chain: the legs to ramp to (NULL: hold) */
-    double speed_cap_mps;             /* 0: no cap (the chain's own limits) */
-    uint32_t latched_faults;          /* the drive faults that caused FAULT */
+    uint32_t state;              /* enum gustcue_state */
+    int run_chain;               /* 1: the motion chain runs and its legs are the target */
+    int reset_chain;             /* 1: hold the chain at reset this step */
+    int enable_drives;           /* 1: bring/keep the drives in Operation enabled */
+    const double *target_legs_m; /* when not run_chain: the legs to ramp to (NULL: hold) */
+    double speed_cap_mps;        /* 0: no cap (the chain's own limits) */
+    uint32_t latched_faults;     /* the drive faults that caused FAULT */
     /* gc_supervisor_step_drives only (0 from gc_supervisor_step): */
-    uint32_t fault_bits;              /* GUSTCUE_FAULT_* causes and leg bits of the drives (see above) */
-    uint32_t idle_legs;               /* bit i: leg i's drive reports and is not in Operation enabled: the
+    uint32_t fault_bits; /* GUSTCUE_FAULT_* causes and leg bits of the drives (see above) */
+    uint32_t idle_legs;  /* bit i: leg i's drive reports and is not in Operation enabled: the
                                        * bus sends it its position actual, so that is its command */
-    int restart_bus;                  /* 1: start the bus's start-up again (gc_canbus_restart) now */
-    int bus_enable;                   /* this step's gc_canbus_cycle enable (GC_CANBUS_DISABLE, ...) */
+    int restart_bus;     /* 1: start the bus's start-up again (gc_canbus_restart) now */
+    int bus_enable;      /* this step's gc_canbus_cycle enable (GC_CANBUS_DISABLE, ...) */
 } gc_supervisor_out;
 
 /* gc_supervisor_step_drives: what the host side says this step. */
 typedef struct gc_supervisor_host {
-    double since_host_s;              /* time since the last valid host frame, s */
-    int paused, reset, shutdown;      /* host flags / destroy */
-    const double *legs_m;             /* the legs commanded last step, m */
+    double since_host_s;         /* time since the last valid host frame, s */
+    int paused, reset, shutdown; /* host flags / destroy */
+    const double *legs_m;        /* the legs commanded last step, m */
 } gc_supervisor_host;
 
 typedef struct gc_supervisor {
     gc_supervisor_params p;
     uint32_t state;
     uint32_t latched_faults;
-    int after_fault;                  /* this PARKING ends in FAULT */
-    double connecting_s;              /* time in CONNECTING since it was entered, s */
-    uint32_t latched_bits;            /* fault_bits of the park in progress or done */
+    int after_fault;       /* this PARKING ends in FAULT */
+    double connecting_s;   /* time in CONNECTING since it was entered, s */
+    uint32_t latched_bits; /* fault_bits of the park in progress or done */
 } gc_supervisor;
 
 void gc_supervisor_init(gc_supervisor *s, const gc_supervisor_params *p);

@@ -18,11 +18,14 @@ typedef enum { CHK_NONE, CHK_POS, CHK_NONNEG } key_check; /* CHK_NONE: any finit
 
 typedef struct key_def {
     const char *section, *name;
-    size_t off;       /* offset of the double in gc_aircraft (unused for [aircraft] name) */
+    size_t off; /* offset of the double in gc_aircraft (unused for [aircraft] name) */
     key_check check;
 } key_def;
 
-#define KEY(sec, name, member, chk) {sec, name, offsetof(gc_aircraft, member), chk}
+#define KEY(sec, name, member, chk)                   \
+    {                                                 \
+        sec, name, offsetof(gc_aircraft, member), chk \
+    }
 static const key_def KEYS[] = {
     {"aircraft", "name", 0, CHK_NONE},
     KEY("mass", "mass_kg", mass_kg, CHK_POS),
@@ -66,21 +69,20 @@ static const key_def KEYS[] = {
     KEY("lateral", "Cn_dr", Cn_dr, CHK_NONE),
 };
 #undef KEY
-#define NKEYS ((int)(sizeof KEYS / sizeof KEYS[0]))
+#define NKEYS  ((int)(sizeof KEYS / sizeof KEYS[0]))
 #define K_NAME 0
 
-static const char *const SECTIONS[] = {"aircraft", "mass", "geometry", "pilot", "condition", "longitudinal",
-                                       "lateral"};
-#define NSECTIONS ((int)(sizeof SECTIONS / sizeof SECTIONS[0]))
+static const char *const SECTIONS[] = {"aircraft", "mass", "geometry", "pilot", "condition", "longitudinal", "lateral"};
+#define NSECTIONS    ((int)(sizeof SECTIONS / sizeof SECTIONS[0]))
 #define SECTION_LIST "aircraft mass geometry pilot condition longitudinal lateral"
 
 /* ---- parse state ---- */
 
 typedef struct parse_state {
     const char *path;
-    gc_ini_lines in;              /* the file, the line the reader returned last, each section's first line */
+    gc_ini_lines in; /* the file, the line the reader returned last, each section's first line */
     gc_aircraft *a;
-    int key_line[NKEYS];          /* 0 = not given */
+    int key_line[NKEYS]; /* 0 = not given */
     char *err;
     size_t err_len;
     int failed;
@@ -93,8 +95,7 @@ static void fail(parse_state *s, int line, int key, const char *reason)
         return;
     s->failed = 1;
     if (key >= 0)
-        gc_errf(s->err, s->err_len, "%s:%d: [%s] %s: %s", s->path, line, KEYS[key].section, KEYS[key].name,
-                reason);
+        gc_errf(s->err, s->err_len, "%s:%d: [%s] %s: %s", s->path, line, KEYS[key].section, KEYS[key].name, reason);
     else
         gc_errf(s->err, s->err_len, "%s:%d: %s", s->path, line, reason);
 }
@@ -176,7 +177,10 @@ static int on_key(void *user, const char *section, const char *name, const char 
 
 /* ---- checks after the whole file was read ---- */
 
-static int sec_of(const parse_state *s, int k) { return gc_ini_section(&s->in, KEYS[k].section); }
+static int sec_of(const parse_state *s, int k)
+{
+    return gc_ini_section(&s->in, KEYS[k].section);
+}
 
 static void check_present(parse_state *s)
 {
@@ -184,12 +188,15 @@ static void check_present(parse_state *s)
         if (s->key_line[k])
             continue;
         const int line = s->in.section_line[sec_of(s, k)];
-        fail(s, line ? line : s->in.line, k, line ? "missing (every key is required)"
-                                              : "missing, and so is its section (every key is required)");
+        fail(s, line ? line : s->in.line, k,
+             line ? "missing (every key is required)" : "missing, and so is its section (every key is required)");
     }
 }
 
-static double value_of(const parse_state *s, int k) { return *(const double *)((const char *)s->a + KEYS[k].off); }
+static double value_of(const parse_state *s, int k)
+{
+    return *(const double *)((const char *)s->a + KEYS[k].off);
+}
 
 static void check_signs(parse_state *s)
 {
@@ -219,7 +226,8 @@ static void check_inertia(parse_state *s)
     const double sx = h - a->Ixx_kgm2, sy = h - a->Iyy_kgm2, sz = h - a->Izz_kgm2;
     const double tol = 1e-12 * h; /* round-off of the sums */
     if (sx < -tol || sy < -tol || sz < -tol || sx * sz - a->Ixz_kgm2 * a->Ixz_kgm2 < -tol * h) {
-        snprintf(msg, sizeof msg, "the inertia tensor is not that of any mass distribution (its principal "
+        snprintf(msg, sizeof msg,
+                 "the inertia tensor is not that of any mass distribution (its principal "
                  "moments break the triangle inequality)");
         fail(s, s->key_line[kxz], kxz, msg);
     }

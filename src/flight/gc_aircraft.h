@@ -15,12 +15,12 @@ typedef struct gc_aircraft {
     double mass_kg;
     double Ixx_kgm2, Iyy_kgm2, Izz_kgm2, Ixz_kgm2;
     double S_m2, b_m, cbar_m;
-    double pilot_m[3];        /* pilot station relative to the c.g., body axes, m */
+    double pilot_m[3]; /* pilot station relative to the c.g., body axes, m */
     /* flight condition (ISA troposphere) */
     double altitude_m, tas_mps;
     /* longitudinal */
     double CL0, CL_alpha, CL_alphadot, CL_q, CL_u, CL_de;
-    double CD0, CD_k;         /* CD = CD0 + CD_k CL^2 */
+    double CD0, CD_k; /* CD = CD0 + CD_k CL^2 */
     double Cm0, Cm_alpha, Cm_alphadot, Cm_q, Cm_u, Cm_de;
     /* lateral-directional */
     double CY_beta, CY_dr;

@@ -50,25 +50,25 @@
 
 enum { X_U, X_V, X_W, X_P, X_Q, X_R, X_Q0, X_Q1, X_Q2, X_Q3, X_N, X_E, X_D };
 
-#define G_MPS2 9.80665
-#define QUAT_GAIN_PER_S 1.0    /* pull of |q| back to 1; zero on the constraint, so no effect on the motion */
-#define TRIM_TOL 1e-9          /* m/s^2 and rad/s^2 */
-#define TRIM_MAX_ITER 50
+#define G_MPS2          9.80665
+#define QUAT_GAIN_PER_S 1.0  /* pull of |q| back to 1; zero on the constraint, so no effect on the motion */
+#define TRIM_TOL        1e-9 /* m/s^2 and rad/s^2 */
+#define TRIM_MAX_ITER   50
 
 struct gc_flight {
     gc_aircraft ac;
     SUNContext ctx;
     void *cvode;
-    N_Vector y;                  /* the state CVODE returns (also its initial value at reset) */
-    SUNNonlinearSolver nls;      /* fixed-point (functional) iteration for the Adams corrector */
+    N_Vector y;             /* the state CVODE returns (also its initial value at reset) */
+    SUNNonlinearSolver nls; /* fixed-point (functional) iteration for the Adams corrector */
     double x_trim[GC_FLIGHT_NX];
     gc_controls trim;
-    gc_controls c_held;          /* inputs held over the current step, read by the right-hand side */
+    gc_controls c_held; /* inputs held over the current step, read by the right-hand side */
     double gust_held[6];
     double t_s;
     long steps_before, rhs_before; /* work counted before the last CVodeReInit */
-    int reinit_flag;             /* CVodeReInit's flag at the last reset (0: good) */
-    char cv_msg[200];            /* CVODE's last message: its handler here prints nothing */
+    int reinit_flag;               /* CVodeReInit's flag at the last reset (0: good) */
+    char cv_msg[200];              /* CVODE's last message: its handler here prints nothing */
 };
 
 /* ---- attitude helpers ---- */
@@ -147,12 +147,12 @@ static void aero_forces(const gc_aircraft *a, const air_state *s, const gc_contr
     const double CL = CLs + a->CL_q * s->qa * klon_s;
     const double CD = a->CD0 + a->CD_k * CLs * CLs;
     const double CY = a->CY_beta * s->beta + a->CY_dr * c->dr_rad;
-    const double Cl = a->Cl_beta * s->beta + (a->Cl_p * ps + a->Cl_r * rs) * klat_s + a->Cl_da * c->da_rad +
-                      a->Cl_dr * c->dr_rad;
-    const double Cm = a->Cm0 + a->Cm_alpha * s->alpha + a->Cm_u * uhat + a->Cm_de * c->de_rad +
-                      a->Cm_q * s->qa * klon_s;
-    const double Cn = a->Cn_beta * s->beta + (a->Cn_p * ps + a->Cn_r * rs) * klat_s + a->Cn_da * c->da_rad +
-                      a->Cn_dr * c->dr_rad;
+    const double Cl =
+        a->Cl_beta * s->beta + (a->Cl_p * ps + a->Cl_r * rs) * klat_s + a->Cl_da * c->da_rad + a->Cl_dr * c->dr_rad;
+    const double Cm =
+        a->Cm0 + a->Cm_alpha * s->alpha + a->Cm_u * uhat + a->Cm_de * c->de_rad + a->Cm_q * s->qa * klon_s;
+    const double Cn =
+        a->Cn_beta * s->beta + (a->Cn_p * ps + a->Cn_r * rs) * klat_s + a->Cn_da * c->da_rad + a->Cn_dr * c->dr_rad;
     const double qS_N = s->qbar * a->S_m2;
     o->F0[0] = qS_N * (-CD * s->ca + CL * s->sa) + c->thrust_N;
     o->F0[1] = qS_N * CY;
@@ -169,9 +169,9 @@ static void aero_forces(const gc_aircraft *a, const air_state *s, const gc_contr
 
 typedef struct flight_eval {
     double xdot[GC_FLIGHT_NX];
-    double f_B[3];    /* specific force at the c.g. (aerodynamic + thrust) / m, m/s^2 */
-    double g_B[3];    /* gravity in F_B, m/s^2 */
-    double R[3][3];   /* L_IB */
+    double f_B[3];  /* specific force at the c.g. (aerodynamic + thrust) / m, m/s^2 */
+    double g_B[3];  /* gravity in F_B, m/s^2 */
+    double R[3][3]; /* L_IB */
     air_state air;
 } flight_eval;
 
@@ -199,8 +199,8 @@ static void kinematics(const double x[GC_FLIGHT_NX], const double R[3][3], doubl
     gc_mat3_mul_vec(R, x + X_U, xdot + X_N);
 }
 
-static void eval_derivs(const gc_aircraft *a, const double x[GC_FLIGHT_NX], const gc_controls *c,
-                        const double gust[6], flight_eval *e)
+static void eval_derivs(const gc_aircraft *a, const double x[GC_FLIGHT_NX], const gc_controls *c, const double gust[6],
+                        flight_eval *e)
 {
     const double u = x[X_U], v = x[X_V], w = x[X_W], p = x[X_P], q = x[X_Q], r = x[X_R];
     quat_dcm(x + X_Q0, e->R);
@@ -288,16 +288,15 @@ static int setup_cvode(gc_flight *f, double rtol, double atol, int max_steps, ch
     return cv_check(f, CVodeSetNonlinearSolver(f->cvode, f->nls), "CVodeSetNonlinearSolver", err, err_len);
 }
 
-gc_flight *gc_flight_create(const gc_aircraft *a, double rtol, double atol, int max_steps, char *err,
-                            size_t err_len)
+gc_flight *gc_flight_create(const gc_aircraft *a, double rtol, double atol, int max_steps, char *err, size_t err_len)
 {
     if (!a) {
         gc_errf(err, err_len, "gc_flight_create: no aircraft");
         return NULL;
     }
     if (!(rtol > 0.0 && rtol < 1.0) || !(atol > 0.0 && isfinite(atol)) || max_steps < 1) {
-        gc_errf(err, err_len, "gc_flight_create: rtol %g must be in (0, 1), atol %g positive, max_steps %d >= 1",
-                rtol, atol, max_steps);
+        gc_errf(err, err_len, "gc_flight_create: rtol %g must be in (0, 1), atol %g positive, max_steps %d >= 1", rtol,
+                atol, max_steps);
         return NULL;
     }
     gc_flight *f = calloc(1, sizeof *f);
@@ -363,7 +362,10 @@ static void trim_residual(const gc_aircraft *a, const double z[3], double r[3])
     r[2] = e.xdot[X_Q];
 }
 
-static double max_abs3(const double r[3]) { return fmax(fabs(r[0]), fmax(fabs(r[1]), fabs(r[2]))); }
+static double max_abs3(const double r[3])
+{
+    return fmax(fabs(r[0]), fmax(fabs(r[1]), fabs(r[2])));
+}
 
 /* The quasi-static first guess: lift = weight, Cm = 0, thrust = drag. */
 static void trim_guess(const gc_aircraft *a, double z[3])
@@ -436,7 +438,10 @@ int gc_flight_trim(gc_flight *f, gc_controls *trim, double *residual, char *err,
     return f->reinit_flag == 0 ? 0 : gc_errf(err, err_len, "gc_flight_trim: CVodeReInit failed (%d)", f->reinit_flag);
 }
 
-gc_controls gc_flight_trim_controls(const gc_flight *f) { return f->trim; }
+gc_controls gc_flight_trim_controls(const gc_flight *f)
+{
+    return f->trim;
+}
 
 /* ---- stepping ---- */
 

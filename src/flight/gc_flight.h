@@ -31,14 +31,14 @@ typedef struct gc_controls {
 
 typedef struct gc_flight_out {
     double t_s;
-    double f_pilot_B[3];  /* specific force at the pilot station, F_B, m/s^2 */
-    double a_pilot_B[3];  /* acceleration at the pilot station, F_B, m/s^2 (a = f + g_B) */
-    double f_cg_B[3];     /* specific force at the c.g., m/s^2 */
-    double vel_B[3];      /* u, v, w, m/s */
-    double omega_B[3];    /* p, q, r, rad/s */
-    double euler[3];      /* phi, theta, psi, rad */
-    double pos_I[3];      /* NED, m */
-    double vel_I[3];      /* NED, m/s */
+    double f_pilot_B[3]; /* specific force at the pilot station, F_B, m/s^2 */
+    double a_pilot_B[3]; /* acceleration at the pilot station, F_B, m/s^2 (a = f + g_B) */
+    double f_cg_B[3];    /* specific force at the c.g., m/s^2 */
+    double vel_B[3];     /* u, v, w, m/s */
+    double omega_B[3];   /* p, q, r, rad/s */
+    double euler[3];     /* phi, theta, psi, rad */
+    double pos_I[3];     /* NED, m */
+    double vel_I[3];     /* NED, m/s */
     double tas_mps, alpha_rad, beta_rad;
 } gc_flight_out;
 
@@ -47,8 +47,7 @@ typedef struct gc_flight gc_flight;
 /* Allocates the integrator (tolerances rtol, atol; at most max_steps internal steps per
  * gc_flight_step) and trims the aircraft in straight and level flight at its condition (see
  * gc_flight_trim). Returns NULL with a message on failure. */
-gc_flight *gc_flight_create(const gc_aircraft *a, double rtol, double atol, int max_steps, char *err,
-                            size_t err_len);
+gc_flight *gc_flight_create(const gc_aircraft *a, double rtol, double atol, int max_steps, char *err, size_t err_len);
 void gc_flight_destroy(gc_flight *f);
 
 /* Straight and level trim at the aircraft's altitude and TAS, wings level, heading north: finds alpha,

@@ -10,15 +10,14 @@
 #include <string.h>
 
 #define GC_HEXAPOD_CENTROID_TOL_M 1e-6 /* allowed offset of the top joints' centroid from the origin, m */
-#define GC_HEXAPOD_LEG_MIN_M 1e-3      /* shortest acceptable leg at the neutral pose, m */
-#define GC_HEXAPOD_COND_MAX 1e6        /* largest acceptable ||J||_inf ||J^-1||_inf at neutral, - */
+#define GC_HEXAPOD_LEG_MIN_M      1e-3 /* shortest acceptable leg at the neutral pose, m */
+#define GC_HEXAPOD_COND_MAX       1e6  /* largest acceptable ||J||_inf ||J^-1||_inf at neutral, - */
 /* Smallest pivot gc_solve accepts in the FK Newton step. J's entries are unit-vector components (-)
  * and lever arms (m/rad) of order 0.1..1, so 1e-12 flags a Jacobian singular to working precision. */
 #define GC_HEXAPOD_PIVOT_MIN 1e-12
 
 /* p = (0, 0, -h) + pos + R t_i - b_i: leg i as a vector from its base joint, base frame, m. */
-static void gc_hexapod_leg_vec(const gc_hexapod *h, const double R[3][3], const double pos_m[3], int i,
-                               double p_m[3])
+static void gc_hexapod_leg_vec(const gc_hexapod *h, const double R[3][3], const double pos_m[3], int i, double p_m[3])
 {
     double rt_m[3];
     gc_mat3_mul_vec(R, h->top_m[i], rt_m);
@@ -45,17 +44,35 @@ static void gc_hexapod_drot(const double e_rad[3], double dR[3][3][3])
     const double ct = cos(e_rad[1]), st = sin(e_rad[1]);
     const double cp = cos(e_rad[2]), sp = sin(e_rad[2]);
     /* d/dphi: first column is independent of phi */
-    dR[0][0][0] = 0.0; dR[0][0][1] = cf * st * cp + sf * sp; dR[0][0][2] = -sf * st * cp + cf * sp;
-    dR[0][1][0] = 0.0; dR[0][1][1] = cf * st * sp - sf * cp; dR[0][1][2] = -sf * st * sp - cf * cp;
-    dR[0][2][0] = 0.0; dR[0][2][1] = cf * ct;                dR[0][2][2] = -sf * ct;
+    dR[0][0][0] = 0.0;
+    dR[0][0][1] = cf * st * cp + sf * sp;
+    dR[0][0][2] = -sf * st * cp + cf * sp;
+    dR[0][1][0] = 0.0;
+    dR[0][1][1] = cf * st * sp - sf * cp;
+    dR[0][1][2] = -sf * st * sp - cf * cp;
+    dR[0][2][0] = 0.0;
+    dR[0][2][1] = cf * ct;
+    dR[0][2][2] = -sf * ct;
     /* d/dtheta */
-    dR[1][0][0] = -st * cp; dR[1][0][1] = sf * ct * cp; dR[1][0][2] = cf * ct * cp;
-    dR[1][1][0] = -st * sp; dR[1][1][1] = sf * ct * sp; dR[1][1][2] = cf * ct * sp;
-    dR[1][2][0] = -ct;      dR[1][2][1] = -sf * st;     dR[1][2][2] = -cf * st;
+    dR[1][0][0] = -st * cp;
+    dR[1][0][1] = sf * ct * cp;
+    dR[1][0][2] = cf * ct * cp;
+    dR[1][1][0] = -st * sp;
+    dR[1][1][1] = sf * ct * sp;
+    dR[1][1][2] = cf * ct * sp;
+    dR[1][2][0] = -ct;
+    dR[1][2][1] = -sf * st;
+    dR[1][2][2] = -cf * st;
     /* d/dpsi: last row is independent of psi */
-    dR[2][0][0] = -ct * sp; dR[2][0][1] = -sf * st * sp - cf * cp; dR[2][0][2] = -cf * st * sp + sf * cp;
-    dR[2][1][0] = ct * cp;  dR[2][1][1] = sf * st * cp - cf * sp;  dR[2][1][2] = cf * st * cp + sf * sp;
-    dR[2][2][0] = 0.0;      dR[2][2][1] = 0.0;                     dR[2][2][2] = 0.0;
+    dR[2][0][0] = -ct * sp;
+    dR[2][0][1] = -sf * st * sp - cf * cp;
+    dR[2][0][2] = -cf * st * sp + sf * cp;
+    dR[2][1][0] = ct * cp;
+    dR[2][1][1] = sf * st * cp - cf * sp;
+    dR[2][1][2] = cf * st * cp + sf * sp;
+    dR[2][2][0] = 0.0;
+    dR[2][2][1] = 0.0;
+    dR[2][2][2] = 0.0;
 }
 
 void gc_hexapod_ik(const gc_hexapod *h, const gc_pose *pose, double leg_m[GC_LEGS])
@@ -73,7 +90,7 @@ void gc_hexapod_ik(const gc_hexapod *h, const gc_pose *pose, double leg_m[GC_LEG
 static void gc_hexapod_jacobian_row(const gc_hexapod *h, int i, const double p_m[3], double len_m,
                                     const double dR[3][3][3], double row[6])
 {
-    double n[3] = { 0.0, 0.0, 0.0 }, drt_m[3];
+    double n[3] = {0.0, 0.0, 0.0}, drt_m[3];
     if (len_m > 0.0)
         for (int k = 0; k < 3; k++)
             n[k] = p_m[k] / len_m;
@@ -84,8 +101,7 @@ static void gc_hexapod_jacobian_row(const gc_hexapod *h, int i, const double p_m
     }
 }
 
-void gc_hexapod_jacobian(const gc_hexapod *h, const gc_pose *pose, double J[GC_LEGS][6],
-                         double leg_m[GC_LEGS])
+void gc_hexapod_jacobian(const gc_hexapod *h, const gc_pose *pose, double J[GC_LEGS][6], double leg_m[GC_LEGS])
 {
     double R[3][3], dR[3][3][3], p_m[3];
     gc_rot321(pose->euler_rad, R);
@@ -157,8 +173,7 @@ static double gc_hexapod_residual(const gc_hexapod *h, const double leg_m[GC_LEG
 }
 
 /* Iterations used = Newton updates applied: 0 when the guess already meets tol_m. */
-int gc_hexapod_fk(const gc_hexapod *h, const double leg_m[GC_LEGS], gc_pose *pose, int max_iter,
-                  double tol_m)
+int gc_hexapod_fk(const gc_hexapod *h, const double leg_m[GC_LEGS], gc_pose *pose, int max_iter, double tol_m)
 {
     double J[GC_LEGS][6], r_m[GC_LEGS];
     if (!gc_hexapod_fk_inputs_ok(leg_m, pose, tol_m))
@@ -179,27 +194,28 @@ static int gc_hexapod_check_finite(const gc_hexapod *h, char *err, size_t err_le
     for (int i = 0; i < GC_LEGS; i++) {
         const double *b = h->base_m[i], *t = h->top_m[i];
         if (!gc_hexapod_finite_n(b, 3))
-            return gc_errf(err, err_len, "base joint %d has a non-finite coordinate (%g, %g, %g) m", i + 1,
-                           b[0], b[1], b[2]);
+            return gc_errf(err, err_len, "base joint %d has a non-finite coordinate (%g, %g, %g) m", i + 1, b[0], b[1],
+                           b[2]);
         if (!gc_hexapod_finite_n(t, 3))
-            return gc_errf(err, err_len, "top joint %d has a non-finite coordinate (%g, %g, %g) m", i + 1,
-                           t[0], t[1], t[2]);
+            return gc_errf(err, err_len, "top joint %d has a non-finite coordinate (%g, %g, %g) m", i + 1, t[0], t[1],
+                           t[2]);
     }
     if (!isfinite(h->neutral_height_m))
-        return gc_errf(err, err_len, "neutral_height_m is %g; it must be a finite length",
-                       h->neutral_height_m);
+        return gc_errf(err, err_len, "neutral_height_m is %g; it must be a finite length", h->neutral_height_m);
     return 0;
 }
 
 static int gc_hexapod_check_centroid(const gc_hexapod *h, char *err, size_t err_len)
 {
-    double c_m[3] = { 0.0, 0.0, 0.0 };
+    double c_m[3] = {0.0, 0.0, 0.0};
     for (int i = 0; i < GC_LEGS; i++)
         for (int k = 0; k < 3; k++)
             c_m[k] += h->top_m[i][k] / GC_LEGS;
     if (gc_hexapod_norm3(c_m) > GC_HEXAPOD_CENTROID_TOL_M)
-        return gc_errf(err, err_len, "top joints' centroid is at (%g, %g, %g) m; it must be the platform "
-                       "origin", c_m[0], c_m[1], c_m[2]);
+        return gc_errf(err, err_len,
+                       "top joints' centroid is at (%g, %g, %g) m; it must be the platform "
+                       "origin",
+                       c_m[0], c_m[1], c_m[2]);
     return 0;
 }
 
@@ -218,7 +234,7 @@ static double gc_hexapod_inf_norm6(const double *A)
 /* Leg lengths and conditioning of the Jacobian at the neutral pose. */
 static int gc_hexapod_check_neutral(const gc_hexapod *h, char *err, size_t err_len)
 {
-    const gc_pose neutral = { { 0.0, 0.0, 0.0 }, { 0.0, 0.0, 0.0 } };
+    const gc_pose neutral = {{0.0, 0.0, 0.0}, {0.0, 0.0, 0.0}};
     double J[GC_LEGS][6], Jinv[6][6], leg_m[GC_LEGS];
     gc_hexapod_jacobian(h, &neutral, J, leg_m);
     for (int i = 0; i < GC_LEGS; i++)
@@ -229,8 +245,10 @@ static int gc_hexapod_check_neutral(const gc_hexapod *h, char *err, size_t err_l
     if (gc_invert(6, &J[0][0], &Jinv[0][0]) == 0)
         cond = gc_hexapod_inf_norm6(&J[0][0]) * gc_hexapod_inf_norm6(&Jinv[0][0]);
     if (!(cond <= GC_HEXAPOD_COND_MAX))
-        return gc_errf(err, err_len, "hexapod geometry is singular at the neutral pose (condition number "
-                       "%g)", cond);
+        return gc_errf(err, err_len,
+                       "hexapod geometry is singular at the neutral pose (condition number "
+                       "%g)",
+                       cond);
     return 0;
 }
 

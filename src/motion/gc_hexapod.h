@@ -38,14 +38,12 @@ void gc_hexapod_ik(const gc_hexapod *h, const gc_pose *pose, double leg_m[GC_LEG
 
 /* Jacobian J[i][j] = d leg_i / d pose_j at a pose, pose_j = (x, y, z, phi, theta, psi); also returns
  * the leg lengths when leg_m is not NULL. */
-void gc_hexapod_jacobian(const gc_hexapod *h, const gc_pose *pose, double J[GC_LEGS][6],
-                         double leg_m[GC_LEGS]);
+void gc_hexapod_jacobian(const gc_hexapod *h, const gc_pose *pose, double J[GC_LEGS][6], double leg_m[GC_LEGS]);
 
 /* Forward kinematics by Newton-Raphson: *pose holds the initial guess on entry (the previous pose or
  * neutral) and the solution on return. Iterates at most max_iter times, until every leg residual is
  * below tol_m. Returns the number of iterations used (>= 0), or -1 when it did not converge or the
  * Jacobian was singular (then *pose holds the last iterate). Allocates nothing. */
-int gc_hexapod_fk(const gc_hexapod *h, const double leg_m[GC_LEGS], gc_pose *pose, int max_iter,
-                  double tol_m);
+int gc_hexapod_fk(const gc_hexapod *h, const double leg_m[GC_LEGS], gc_pose *pose, int max_iter, double tol_m);
 
 #endif

@@ -8,7 +8,7 @@
 #include "util/gc_err.h"
 #include "util/gc_math.h"
 
-#define LIM_MARGIN_M 1e-6   /* length margin inside the configured stroke, m */
+#define LIM_MARGIN_M   1e-6 /* length margin inside the configured stroke, m */
 #define LIM_MARGIN_REL 1e-6 /* relative margin on speed and acceleration, - */
 
 gc_limiter_field gc_limiter_check(const gc_limiter_params *p, char *err, size_t err_len)
@@ -26,8 +26,8 @@ gc_limiter_field gc_limiter_check(const gc_limiter_params *p, char *err, size_t 
     return GC_LIMITER_F_OK;
 }
 
-int gc_limiter_init(gc_limiter *l, const gc_limiter_params *p, double dt_s, const double L0_m[GC_LEGS],
-                    char *err, size_t err_len)
+int gc_limiter_init(gc_limiter *l, const gc_limiter_params *p, double dt_s, const double L0_m[GC_LEGS], char *err,
+                    size_t err_len)
 {
     static const char *const FIELD[] = {"", "leg_min_m", "leg_max_m", "speed_max_mps", "accel_max_mps2"};
     memset(l, 0, sizeof *l);
@@ -45,8 +45,8 @@ int gc_limiter_init(gc_limiter *l, const gc_limiter_params *p, double dt_s, cons
     l->dt_s = dt_s;
     for (int i = 0; i < GC_LEGS; i++) {
         if (!(L0_m[i] >= l->lo_m && L0_m[i] <= l->hi_m))
-            return gc_errf(err, err_len, "leg %d starts at %.6f m, outside [%g, %g] m", i + 1, L0_m[i],
-                           p->leg_min_m, p->leg_max_m);
+            return gc_errf(err, err_len, "leg %d starts at %.6f m, outside [%g, %g] m", i + 1, L0_m[i], p->leg_min_m,
+                           p->leg_max_m);
         l->L_m[i] = L0_m[i];
         l->Ld_prev_m[i] = L0_m[i];
     }

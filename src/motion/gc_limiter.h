@@ -32,8 +32,8 @@ typedef struct gc_limiter {
 
 /* Checks the limits (finite, positive, min < max) and starts at rest at L0_m (which must lie within).
  * Returns 0, or -1 with a message. */
-int gc_limiter_init(gc_limiter *l, const gc_limiter_params *p, double dt_s, const double L0_m[GC_LEGS],
-                    char *err, size_t err_len);
+int gc_limiter_init(gc_limiter *l, const gc_limiter_params *p, double dt_s, const double L0_m[GC_LEGS], char *err,
+                    size_t err_len);
 
 /* Caps the leg speed below the limit (engage and park ramps); a leg moving faster slows down at the
  * acceleration limit, never at once. A cap at or above the limit (or not positive) removes it. */

@@ -7,9 +7,9 @@
 #include <stddef.h>
 
 typedef struct gc_limiter_params {
-    double leg_min_m, leg_max_m;  /* stroke, m */
-    double speed_max_mps;         /* |leg speed|, m/s */
-    double accel_max_mps2;        /* |leg acceleration|, m/s^2 */
+    double leg_min_m, leg_max_m; /* stroke, m */
+    double speed_max_mps;        /* |leg speed|, m/s */
+    double accel_max_mps2;       /* |leg acceleration|, m/s^2 */
 } gc_limiter_params;
 
 /* The field gc_limiter_check finds at fault. */

@@ -9,14 +9,13 @@
 #include "util/gc_math.h"
 
 /* Builds M, N from A (n x n, row-major) and B with the pre-warped trapezoid step. */
-static int lti_discretise(gc_lti *f, int n, const double *A, const double *B, double w0_radps, double dt_s,
-                          char *err, size_t err_len)
+static int lti_discretise(gc_lti *f, int n, const double *A, const double *B, double w0_radps, double dt_s, char *err,
+                          size_t err_len)
 {
     if (!(dt_s > 0.0) || !isfinite(dt_s))
         return gc_errf(err, err_len, "sample time %g s must be positive", dt_s);
     if (!(w0_radps > 0.0) || !(w0_radps * dt_s < M_PI))
-        return gc_errf(err, err_len, "pre-warp frequency %g rad/s must be in (0, pi/dt = %g)", w0_radps,
-                       M_PI / dt_s);
+        return gc_errf(err, err_len, "pre-warp frequency %g rad/s must be in (0, pi/dt = %g)", w0_radps, M_PI / dt_s);
     const double h = tan(0.5 * w0_radps * dt_s) / w0_radps; /* pre-warped half step, s */
     double Im[9], Ip[9], Iinv[9];
     for (int i = 0; i < n; i++)
@@ -62,14 +61,15 @@ int gc_lti_init_order2(gc_lti *f, double wn_radps, double zeta, double dt_s, cha
     if (lti_discretise(f, 2, A, B, wn_radps, dt_s, err, err_len) != 0)
         return -1;
     f->ny = 3;
-    f->C[0][0] = 1.0;                          /* x */
-    f->C[1][1] = 1.0;                          /* xdot */
-    f->C[2][0] = -a0; f->C[2][1] = -a1; f->D[2] = 1.0; /* xddot = u - a0 x - a1 xdot */
+    f->C[0][0] = 1.0; /* x */
+    f->C[1][1] = 1.0; /* xdot */
+    f->C[2][0] = -a0;
+    f->C[2][1] = -a1;
+    f->D[2] = 1.0; /* xddot = u - a0 x - a1 xdot */
     return 0;
 }
 
-int gc_lti_init_order3(gc_lti *f, double wn_radps, double zeta, double wb_radps, double dt_s, char *err,
-                       size_t err_len)
+int gc_lti_init_order3(gc_lti *f, double wn_radps, double zeta, double wb_radps, double dt_s, char *err, size_t err_len)
 {
     if (check_wz(wn_radps, zeta, err, err_len) != 0)
         return -1;
@@ -86,7 +86,10 @@ int gc_lti_init_order3(gc_lti *f, double wn_radps, double zeta, double wb_radps,
     f->ny = 3;
     f->C[0][1] = 1.0; /* ydot */
     f->C[1][2] = 1.0; /* yddot */
-    f->C[2][0] = -c0; f->C[2][1] = -c1; f->C[2][2] = -c2; f->D[2] = 1.0; /* ydddot */
+    f->C[2][0] = -c0;
+    f->C[2][1] = -c1;
+    f->C[2][2] = -c2;
+    f->D[2] = 1.0; /* ydddot */
     return 0;
 }
 

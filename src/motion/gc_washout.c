@@ -45,8 +45,8 @@ gc_washout_field gc_washout_check(const gc_washout_params *p, double rate_hz, ch
     return GC_WASHOUT_F_OK;
 }
 
-static const char *const FIELD_NAME[] = {"", "hp_x", "hp_y", "hp_z", "hp_p", "hp_q", "hp_r", "tilt_lp",
-                                         "tilt_rate_limit_radps"}; /* by gc_washout_field */
+static const char *const FIELD_NAME[] = {
+    "", "hp_x", "hp_y", "hp_z", "hp_p", "hp_q", "hp_r", "tilt_lp", "tilt_rate_limit_radps"}; /* by gc_washout_field */
 
 int gc_washout_init(gc_washout *w, const gc_washout_params *p, double dt_s, char *err, size_t err_len)
 {

@@ -26,12 +26,12 @@
 typedef struct gc_washout {
     gc_washout_params p;
     double dt_s;
-    gc_lti trans[3];     /* per axis: outputs position, velocity, high-passed acceleration */
-    gc_lti rot[3];       /* per axis: output 1 is the high-passed angle */
-    gc_lti tilt[2];      /* x, y: output 0 is the low-passed scaled specific force, m/s^2 */
-    double tilt_rad[2];  /* rate-limited tilt: phi (from f_y), theta (from f_x), rad */
-    double S_I1_m[3];    /* last position command, m */
-    double beta_S_rad[3];/* last attitude command, rad */
+    gc_lti trans[3];      /* per axis: outputs position, velocity, high-passed acceleration */
+    gc_lti rot[3];        /* per axis: output 1 is the high-passed angle */
+    gc_lti tilt[2];       /* x, y: output 0 is the low-passed scaled specific force, m/s^2 */
+    double tilt_rad[2];   /* rate-limited tilt: phi (from f_y), theta (from f_x), rad */
+    double S_I1_m[3];     /* last position command, m */
+    double beta_S_rad[3]; /* last attitude command, rad */
 } gc_washout;
 
 /* Builds the filters for the sample time dt_s. Returns 0, or -1 with a message naming the filter. */

@@ -32,8 +32,12 @@ int gc_hp_check(const gc_hp_params *hp, int with_wb, double rate_hz, char *err, 
 /* The field gc_washout_check finds at fault. */
 typedef enum gc_washout_field {
     GC_WASHOUT_F_OK = 0,
-    GC_WASHOUT_F_HP_X, GC_WASHOUT_F_HP_Y, GC_WASHOUT_F_HP_Z, /* hp_trans[0..2] */
-    GC_WASHOUT_F_HP_P, GC_WASHOUT_F_HP_Q, GC_WASHOUT_F_HP_R, /* hp_rot[0..2] */
+    GC_WASHOUT_F_HP_X,
+    GC_WASHOUT_F_HP_Y,
+    GC_WASHOUT_F_HP_Z, /* hp_trans[0..2] */
+    GC_WASHOUT_F_HP_P,
+    GC_WASHOUT_F_HP_Q,
+    GC_WASHOUT_F_HP_R, /* hp_rot[0..2] */
     GC_WASHOUT_F_TILT_LP,
     GC_WASHOUT_F_TILT_RATE
 } gc_washout_field;

@@ -61,7 +61,7 @@ static void cr_axis_at(const cr_box *cb, int a, double x_m, long idx[4], double 
     double s = x_m * cb->inv_d[a];
     s -= nd * floor(s * cb->inv_n[a]); /* periodic: s in [0, n], up to round-off */
     if (s < 0.0 || s >= nd)
-        s = 0.0;                       /* rounded to (just below 0 or) exactly n */
+        s = 0.0; /* rounded to (just below 0 or) exactly n */
     const long n = cb->box->dims.n[a], i0 = (long)s;
     cr_weights(s - (double)i0, w);
     idx[0] = i0 > 0 ? i0 - 1 : n - 1;

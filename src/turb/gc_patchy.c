@@ -75,9 +75,10 @@ static int patchy_weights(double kurtosis, int *m_out, double *f_out, char *err,
     const double inv_r = 1.0 / r;
     const double m_d = floor(inv_r + 1e-9 * inv_r);
     if (m_d + 1.0 > GC_PATCHY_MAX_FIELDS)
-        return gc_errf(err, err_len, "patchy kurtosis %.6g is too close to 3: it needs at least %.0f modulation "
-                       "fields (at most %d); use 3 to turn it off, or more than %.6g", kurtosis, m_d,
-                       GC_PATCHY_MAX_FIELDS, 3.0 * (1.0 + 2.0 / GC_PATCHY_MAX_FIELDS));
+        return gc_errf(err, err_len,
+                       "patchy kurtosis %.6g is too close to 3: it needs at least %.0f modulation "
+                       "fields (at most %d); use 3 to turn it off, or more than %.6g",
+                       kurtosis, m_d, GC_PATCHY_MAX_FIELDS, 3.0 * (1.0 + 2.0 / GC_PATCHY_MAX_FIELDS));
     const double disc = m_d * (r * (m_d + 1.0) - 1.0);
     double f = m_d * (1.0 - r * m_d) / (r * m_d + sqrt(disc > 0.0 ? disc : 0.0));
     if (!(f > 1e-12))
@@ -100,19 +101,20 @@ int gc_patchy_check(int n, double dx_m, double kurtosis, double patch_length_m, 
         return gc_errf(err, err_len, "patch length %g m must be positive", patch_length_m);
     const double period_m = (double)n * dx_m;
     if (patch_length_m > 0.5 * period_m)
-        return gc_errf(err, err_len, "patch length %g m does not fit twice in the box length %g m (%d x %g m "
-                       "along x): use at most %g m or a longer box", patch_length_m, period_m, n, dx_m,
-                       0.5 * period_m);
+        return gc_errf(err, err_len,
+                       "patch length %g m does not fit twice in the box length %g m (%d x %g m "
+                       "along x): use at most %g m or a longer box",
+                       patch_length_m, period_m, n, dx_m, 0.5 * period_m);
     return 0;
 }
 
 /* The FFT work space of one init. */
 typedef struct patchy_work {
     int n;
-    float *x;            /* n: noise, then g */
-    fftwf_complex *X;    /* n/2 + 1 */
-    double *amp;         /* n/2 + 1: |1/(1 + i k L_s)^2| */
-    double *sig2;        /* n: sum c_i g_i^2 */
+    float *x;         /* n: noise, then g */
+    fftwf_complex *X; /* n/2 + 1 */
+    double *amp;      /* n/2 + 1: |1/(1 + i k L_s)^2| */
+    double *sig2;     /* n: sum c_i g_i^2 */
     fftwf_plan fwd, inv;
 } patchy_work;
 
@@ -204,8 +206,8 @@ static void finish_sigma(const patchy_work *w, double kurtosis, float *sigma)
         sigma[i] = (float)sqrt(fmax(0.0, alpha + beta * w->sig2[i]));
 }
 
-int gc_patchy_init(gc_patchy *p, int n, double dx_m, double kurtosis, double patch_length_m, uint64_t seed,
-                   char *err, size_t err_len)
+int gc_patchy_init(gc_patchy *p, int n, double dx_m, double kurtosis, double patch_length_m, uint64_t seed, char *err,
+                   size_t err_len)
 {
     memset(p, 0, sizeof *p);
     p->n = n;

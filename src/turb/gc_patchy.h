@@ -20,16 +20,16 @@
 #include <stdint.h>
 
 typedef struct gc_patchy {
-    int n;          /* samples (the box's n0) */
-    double dx_m;    /* spacing, m (the box's d0) */
-    float *sigma;   /* sigma at xi = i dx, -, periodic; NULL when disabled (sigma = 1) */
+    int n;        /* samples (the box's n0) */
+    double dx_m;  /* spacing, m (the box's d0) */
+    float *sigma; /* sigma at xi = i dx, -, periodic; NULL when disabled (sigma = 1) */
 } gc_patchy;
 
 /* Builds sigma for a box axis of n points at dx_m with the target kurtosis (in (3.006, 9]) and patch
  * length (m), deterministic for the seed. kurtosis <= 3 disables it (sigma = 1). Allocates; not
  * real-time. Returns 0, or -1 with a message. */
-int gc_patchy_init(gc_patchy *p, int n, double dx_m, double kurtosis, double patch_length_m, uint64_t seed,
-                   char *err, size_t err_len);
+int gc_patchy_init(gc_patchy *p, int n, double dx_m, double kurtosis, double patch_length_m, uint64_t seed, char *err,
+                   size_t err_len);
 void gc_patchy_free(gc_patchy *p);
 
 /* The one rule on the modulation's parameters (gc_patchy_init applies it when the modulation is on):

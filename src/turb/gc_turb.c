@@ -27,7 +27,7 @@ struct gc_turb {
     gc_flythrough fly;
     pthread_t thread;
     int thread_started;
-    atomic_int cancel;       /* set by destroy, polled by the preparing thread */
+    atomic_int cancel; /* set by destroy, polled by the preparing thread */
     atomic_int state;  /* gc_turb_state */
     char status[1100]; /* written by the preparing thread before state leaves PENDING */
 };
@@ -82,9 +82,8 @@ static int prepare(gc_turb *t)
         else
             snprintf(t->status, sizeof t->status, "generated in %.2f s; cache not written: %s", gen_s, err);
     }
-    if (t->p.patchy &&
-        gc_patchy_init(&t->patchy, t->p.dims.n[0], t->p.dims.d_m[0], t->p.patchy_kurtosis, t->p.patch_length_m,
-                       t->p.seed ^ 0x7061746368795eedull, err, sizeof err) != 0) {
+    if (t->p.patchy && gc_patchy_init(&t->patchy, t->p.dims.n[0], t->p.dims.d_m[0], t->p.patchy_kurtosis,
+                                      t->p.patch_length_m, t->p.seed ^ 0x7061746368795eedull, err, sizeof err) != 0) {
         snprintf(t->status, sizeof t->status, "patchy modulation failed: %s", err);
         return -1;
     }

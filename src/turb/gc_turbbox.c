@@ -18,8 +18,7 @@ gc_turbbox_field gc_turbbox_check(const gc_box_dims *dims, char *err, size_t err
                            dims->n[i]),
                    GC_TURBBOX_F_GRID;
         if (!(dims->d_m[i] > 0.0) || !isfinite(dims->d_m[i]))
-            return gc_errf(err, err_len, "%g m on axis %d must be positive", dims->d_m[i], i + 1),
-                   GC_TURBBOX_F_SPACING;
+            return gc_errf(err, err_len, "%g m on axis %d must be positive", dims->d_m[i], i + 1), GC_TURBBOX_F_SPACING;
         total *= dims->n[i];
     }
     if (total > 268435456.0)
@@ -78,7 +77,7 @@ static inline void noise(uint64_t seed, uint64_t idx, int c, int real_only, floa
 {
     const uint64_t z = mix64(seed + 0x9E3779B97F4A7C15ull * (3u * idx + (uint64_t)c + 1u));
     const float u1 = ((float)(uint32_t)(z >> 32) + 1.0f) * (1.0f / 4294967296.0f); /* (0, 1] */
-    const float u2 = (float)(uint32_t)z * (1.0f / 4294967296.0f);                   /* [0, 1) */
+    const float u2 = (float)(uint32_t)z * (1.0f / 4294967296.0f);                  /* [0, 1) */
     const float th = 6.28318530717958647692f * u2;
     if (real_only) {
         *re = sqrtf(-2.0f * logf(u1)) * cosf(th);
@@ -176,8 +175,8 @@ void gc_turbbox_fftw_setup(void)
     pthread_once(&fftw_once, fftw_setup);
 }
 
-int gc_turbbox_generate(gc_turbbox *b, const gc_vk *vk, uint64_t seed, int nthreads, atomic_int *cancel,
-                        char *err, size_t err_len)
+int gc_turbbox_generate(gc_turbbox *b, const gc_vk *vk, uint64_t seed, int nthreads, atomic_int *cancel, char *err,
+                        size_t err_len)
 {
     if (nthreads < 1)
         nthreads = 1;
@@ -192,8 +191,8 @@ int gc_turbbox_generate(gc_turbbox *b, const gc_vk *vk, uint64_t seed, int nthre
     const int n[3] = {b->dims.n[0], b->dims.n[1], b->dims.n[2]};
     fftwf_plan plan = fftwf_plan_dft_c2r_3d(n[0], n[1], n[2], (fftwf_complex *)b->u[0], b->u[0], FFTW_ESTIMATE);
     if (!plan)
-        return gc_errf(err, err_len, "turbulence generation: FFTW could not plan a %d x %d x %d transform", n[0],
-                       n[1], n[2]);
+        return gc_errf(err, err_len, "turbulence generation: FFTW could not plan a %d x %d x %d transform", n[0], n[1],
+                       n[2]);
     for (int c = 0; c < 3; c++) {
         if (cancel && atomic_load_explicit(cancel, memory_order_acquire))
             break;

@@ -18,9 +18,9 @@
 
 typedef struct gc_turbbox {
     gc_box_dims dims;
-    size_t nz_pad;    /* 2 (n2/2 + 1) */
-    size_t n_floats;  /* floats per component, n0 n1 nz_pad */
-    float *u[3];      /* the three components, m/s */
+    size_t nz_pad;   /* 2 (n2/2 + 1) */
+    size_t n_floats; /* floats per component, n0 n1 nz_pad */
+    float *u[3];     /* the three components, m/s */
 } gc_turbbox;
 
 /* The one rule on a box's dimensions: each n even in 4..65536, n0 n1 n2 <= 2^28 points, each spacing
@@ -38,8 +38,8 @@ void gc_turbbox_free(gc_turbbox *b);
  * *cancel (may be NULL; set by another thread) is polled between stages; when it becomes non-zero the
  * function returns -1.
  * Returns 0, or -1 with a message. */
-int gc_turbbox_generate(gc_turbbox *b, const gc_vk *vk, uint64_t seed, int nthreads, atomic_int *cancel,
-                        char *err, size_t err_len);
+int gc_turbbox_generate(gc_turbbox *b, const gc_vk *vk, uint64_t seed, int nthreads, atomic_int *cancel, char *err,
+                        size_t err_len);
 
 /* FFTW's one-time, process-wide setup (threads, reentrant planner); call before any FFTW plan.
  * Idempotent and thread-safe. */
@@ -49,9 +49,15 @@ void gc_turbbox_fftw_setup(void);
 static inline float gc_turbbox_at(const gc_turbbox *b, int c, long i, long j, long k)
 {
     const long n0 = b->dims.n[0], n1 = b->dims.n[1], n2 = b->dims.n[2];
-    i %= n0; if (i < 0) i += n0;
-    j %= n1; if (j < 0) j += n1;
-    k %= n2; if (k < 0) k += n2;
+    i %= n0;
+    if (i < 0)
+        i += n0;
+    j %= n1;
+    if (j < 0)
+        j += n1;
+    k %= n2;
+    if (k < 0)
+        k += n2;
     return b->u[c][((size_t)i * (size_t)n1 + (size_t)j) * b->nz_pad + (size_t)k];
 }
 

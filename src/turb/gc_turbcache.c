@@ -62,15 +62,15 @@
 #endif
 
 #define GC_TURBCACHE_FORMAT 1u
-#define GC_TURBCACHE_BOM 0x01020304u
-#define KEY_BYTES 64
-#define HDR_BYTES 96
-#define OFF_VERSION 8
-#define OFF_BOM 12
-#define OFF_KEY 16
-#define OFF_SIZE 80
-#define OFF_CHECKSUM 88
-#define STAGING_BYTES (1u << 20)
+#define GC_TURBCACHE_BOM    0x01020304u
+#define KEY_BYTES           64
+#define HDR_BYTES           96
+#define OFF_VERSION         8
+#define OFF_BOM             12
+#define OFF_KEY             16
+#define OFF_SIZE            80
+#define OFF_CHECKSUM        88
+#define STAGING_BYTES       (1u << 20)
 
 static const unsigned char MAGIC[8] = {'G', 'C', 'T', 'U', 'R', 'B', '0', '1'};
 
@@ -164,8 +164,14 @@ typedef struct cksum {
     uint64_t nwords;
 } cksum;
 
-static inline uint64_t rotl64(uint64_t x, int r) { return (x << r) | (x >> (64 - r)); }
-static inline uint64_t round64(uint64_t lane, uint64_t w) { return rotl64(lane + w * P2, 31) * P1; }
+static inline uint64_t rotl64(uint64_t x, int r)
+{
+    return (x << r) | (x >> (64 - r));
+}
+static inline uint64_t round64(uint64_t lane, uint64_t w)
+{
+    return rotl64(lane + w * P2, 31) * P1;
+}
 
 static inline uint64_t load64(const unsigned char *p)
 {
@@ -232,13 +238,14 @@ static int check_box(const gc_turbbox *b, const char *path, const gc_turbcache_k
         if (key->n[i] < 2 || key->n[i] % 2 != 0)
             return gc_errf(err, err_len, "%s: invalid cache key (%d points on axis %d)", path, key->n[i], i + 1);
         if (b->dims.n[i] != key->n[i] || b->dims.d_m[i] != key->d_m[i])
-            return gc_errf(err, err_len, "%s: the box (%dx%dx%d at %g x %g x %g m) is not the key's grid "
-                           "(%dx%dx%d at %g x %g x %g m)", path, b->dims.n[0], b->dims.n[1], b->dims.n[2],
-                           b->dims.d_m[0], b->dims.d_m[1], b->dims.d_m[2], key->n[0], key->n[1], key->n[2],
-                           key->d_m[0], key->d_m[1], key->d_m[2]);
+            return gc_errf(err, err_len,
+                           "%s: the box (%dx%dx%d at %g x %g x %g m) is not the key's grid "
+                           "(%dx%dx%d at %g x %g x %g m)",
+                           path, b->dims.n[0], b->dims.n[1], b->dims.n[2], b->dims.d_m[0], b->dims.d_m[1],
+                           b->dims.d_m[2], key->n[0], key->n[1], key->n[2], key->d_m[0], key->d_m[1], key->d_m[2]);
     }
-    if (b->nz_pad < (size_t)key->n[2] ||
-        b->n_floats != (size_t)key->n[0] * (size_t)key->n[1] * b->nz_pad || !b->u[0] || !b->u[1] || !b->u[2])
+    if (b->nz_pad < (size_t)key->n[2] || b->n_floats != (size_t)key->n[0] * (size_t)key->n[1] * b->nz_pad || !b->u[0] ||
+        !b->u[1] || !b->u[2])
         return gc_errf(err, err_len, "%s: the turbulence box is not allocated", path);
     *data_bytes = 3u * (uint64_t)key->n[0] * (uint64_t)key->n[1] * (uint64_t)key->n[2] * sizeof(float);
     return 0;
@@ -256,14 +263,13 @@ static int key_mismatch(const char *path, const unsigned char file_key[KEY_BYTES
                        f.n[1], f.n[2], want->n[0], want->n[1], want->n[2]);
     for (int i = 0; i < 3; i++)
         if (double_bits(f.d_m[i]) != double_bits(want->d_m[i]))
-            return gc_errf(err, err_len, "%s: %s (spacing %.17g m on axis %d in the file, %.17g expected)", path,
-                           what, f.d_m[i], i + 1, want->d_m[i]);
+            return gc_errf(err, err_len, "%s: %s (spacing %.17g m on axis %d in the file, %.17g expected)", path, what,
+                           f.d_m[i], i + 1, want->d_m[i]);
     if (double_bits(f.sigma_mps) != double_bits(want->sigma_mps))
-        return gc_errf(err, err_len, "%s: %s (sigma %.17g m/s in the file, %.17g expected)", path, what,
-                       f.sigma_mps, want->sigma_mps);
+        return gc_errf(err, err_len, "%s: %s (sigma %.17g m/s in the file, %.17g expected)", path, what, f.sigma_mps,
+                       want->sigma_mps);
     if (double_bits(f.L_m) != double_bits(want->L_m))
-        return gc_errf(err, err_len, "%s: %s (L %.17g m in the file, %.17g expected)", path, what, f.L_m,
-                       want->L_m);
+        return gc_errf(err, err_len, "%s: %s (L %.17g m in the file, %.17g expected)", path, what, f.L_m, want->L_m);
     if (f.seed != want->seed)
         return gc_errf(err, err_len, "%s: %s (seed %llu in the file, %llu expected)", path, what,
                        (unsigned long long)f.seed, (unsigned long long)want->seed);
@@ -300,8 +306,7 @@ static size_t staging_rows(size_t rows, size_t row_bytes)
  * and f through the staging buffer: load reads each chunk from f and scatters it into the box, save gathers
  * it from the box and writes it; the checksum runs over the bytes as they are in the file and goes to *sum.
  * Returns 0, or -1 on a short read / write with errno as fread / fwrite left it (the caller tells why). */
-static int stage_data(float *const *u, size_t nz_pad, const gc_turbcache_key *key, FILE *f, int load,
-                      uint64_t *sum)
+static int stage_data(float *const *u, size_t nz_pad, const gc_turbcache_key *key, FILE *f, int load, uint64_t *sum)
 {
     const size_t rows = (size_t)key->n[0] * (size_t)key->n[1], row_bytes = (size_t)key->n[2] * sizeof(float);
     const size_t chunk_rows = staging_rows(rows, row_bytes);
@@ -436,8 +441,7 @@ out:
     return rc;
 }
 
-int gc_turbcache_save(const gc_turbbox *b, const char *path, const gc_turbcache_key *key, char *err,
-                      size_t err_len)
+int gc_turbcache_save(const gc_turbbox *b, const char *path, const gc_turbcache_key *key, char *err, size_t err_len)
 {
     uint64_t data_bytes;
     if (check_box(b, path, key, &data_bytes, err, err_len) != 0)

@@ -32,7 +32,6 @@ void gc_turbcache_path(const char *dir, const gc_turbcache_key *key, char *path,
 int gc_turbcache_load(gc_turbbox *b, const char *path, const gc_turbcache_key *key, char *err, size_t err_len);
 
 /* Writes b to path atomically (temporary file, fsync, rename). Returns 0 or -1 with a message. */
-int gc_turbcache_save(const gc_turbbox *b, const char *path, const gc_turbcache_key *key, char *err,
-                      size_t err_len);
+int gc_turbcache_save(const gc_turbbox *b, const char *path, const gc_turbcache_key *key, char *err, size_t err_len);
 
 #endif

@@ -42,14 +42,15 @@
 /* Quadrature resolution, chosen by test_low_quadrature_converged (worst cell error ~3e-9 against a
  * converged reference; GRADE_R 2.5 with SPLIT_W 3 gives 5e-10 for 25 % more time, SPLIT_W 1 leaves
  * 4e-9..1e-6 on the m = 1 axes at |k1| ~ dk2/2). */
-#define GC_TS_GRADE_C 1.0  /* first graded panel [0, GRADE_C w], dimensionless */
-#define GC_TS_GRADE_R 3.0  /* ratio of consecutive graded panels, dimensionless */
-#define GC_TS_SPLIT_W 2.0  /* an m = 1 axis gets two panels when w < SPLIT_W h, dimensionless */
-#define GC_TS_SQRT3 1.7320508075688772935 /* sqrt(3), dimensionless */
-#define GC_TS_LOW_LAT 2    /* cell-integrated lateral modes: |m2|, |m3| <= GC_TS_LOW_LAT (1 leaves 1.9 % spectrum error, 2 leaves 0.7 %) */
+#define GC_TS_GRADE_C 1.0                   /* first graded panel [0, GRADE_C w], dimensionless */
+#define GC_TS_GRADE_R 3.0                   /* ratio of consecutive graded panels, dimensionless */
+#define GC_TS_SPLIT_W 2.0                   /* an m = 1 axis gets two panels when w < SPLIT_W h, dimensionless */
+#define GC_TS_SQRT3   1.7320508075688772935 /* sqrt(3), dimensionless */
+#define GC_TS_LOW_LAT \
+    2 /* cell-integrated lateral modes: |m2|, |m3| <= GC_TS_LOW_LAT (1 leaves 1.9 % spectrum error, 2 leaves 0.7 %) */
 
 #define GC_TS_CE_OVER_4PI 0.11560713564749959891 /* C_E / (4 pi), as in gc_vk.c, dimensionless */
-#define GC_TS_MAX_NODES 256                      /* per axis: 32 panels (h/w up to 3^30 graded) */
+#define GC_TS_MAX_NODES   256                    /* per axis: 32 panels (h/w up to 3^30 graded) */
 
 /* 8-point Gauss-Legendre on [-1, 1]: abscissae and weights of the positive half (dimensionless). */
 static const double GL8_X[4] = {0.18343464249564980494, 0.52553240991632898582, 0.79666647741362673959,
@@ -62,8 +63,12 @@ static int gl8_panel(double lo, double hi, double *x, double *wt, int n)
 {
     const double c = 0.5 * (lo + hi), r = 0.5 * (hi - lo); /* rad/m */
     for (int j = 0; j < 4; j++) {
-        x[n] = c - r * GL8_X[j]; wt[n] = r * GL8_W[j]; n++;
-        x[n] = c + r * GL8_X[j]; wt[n] = r * GL8_W[j]; n++;
+        x[n] = c - r * GL8_X[j];
+        wt[n] = r * GL8_W[j];
+        n++;
+        x[n] = c + r * GL8_X[j];
+        wt[n] = r * GL8_W[j];
+        n++;
     }
     return n;
 }
@@ -100,8 +105,8 @@ static int axis_nodes(int m, double h, double w, double *x, double *wt)
  * (rad/m), in m^3/s^2 (m^2/s^2 per rad/m of k1). */
 static void cell_integral(const gc_vk *vk, double k1, int m2, int m3, double h2, double h3, double I[3][3])
 {
-    const double a = vk->a_m, a2 = a * a;               /* m, m^2 */
-    const double w1sq = 1.0 / a2 + k1 * k1;             /* rad^2/m^2 */
+    const double a = vk->a_m, a2 = a * a;   /* m, m^2 */
+    const double w1sq = 1.0 / a2 + k1 * k1; /* rad^2/m^2 */
     /* Outer axis: the one with m != 0 when exactly one is 0 (so that the graded inner axis sees the
      * outer node's distance from 0), else k2. */
     const int swap = (m2 == 0 && m3 != 0);
@@ -143,12 +148,20 @@ static void cell_integral(const gc_vk *vk, double k1, int m2, int m3, double h2,
     double S22 = swap ? Tii : Too, S33 = swap ? Too : Tii, S23 = Toi;
     /* Half-cells [0, h] stand for [-h, h]: even moments double, odd ones vanish. */
     if (m2 == 0) {
-        S0 *= 2.0; S3 *= 2.0; S22 *= 2.0; S33 *= 2.0;
-        S2 = 0.0; S23 = 0.0;
+        S0 *= 2.0;
+        S3 *= 2.0;
+        S22 *= 2.0;
+        S33 *= 2.0;
+        S2 = 0.0;
+        S23 = 0.0;
     }
     if (m3 == 0) {
-        S0 *= 2.0; S2 *= 2.0; S22 *= 2.0; S33 *= 2.0;
-        S3 = 0.0; S23 = 0.0;
+        S0 *= 2.0;
+        S2 *= 2.0;
+        S22 *= 2.0;
+        S33 *= 2.0;
+        S3 = 0.0;
+        S23 = 0.0;
     }
     const double c0 = GC_TS_CE_OVER_4PI * vk->sigma_mps * vk->sigma_mps * a2 * a2 * a; /* m^7/s^2 */
     I[0][0] = c0 * (S22 + S33);
@@ -197,7 +210,9 @@ static void nyquist_coeff(double c_m2ps2, const double k[3], const int nyq[3], d
         const int i = nyq[0] ? 0 : nyq[1] ? 1 : 2, j = i == 0 ? 1 : 0, l = i == 2 ? 1 : 2;
         double a = P[j][j], bb = P[j][l], d = P[l][l];
         sqrt2_block(&a, &bb, &d);
-        C[j][j] = a; C[j][l] = C[l][j] = bb; C[l][l] = d;
+        C[j][j] = a;
+        C[j][l] = C[l][j] = bb;
+        C[l][l] = d;
         C[i][i] = sqrt(P[i][i]);
     } else { /* two or three Nyquist axes: P is diagonal */
         for (int i = 0; i < 3; i++)
@@ -241,9 +256,14 @@ void gc_turbspec_coeff(const gc_vk *vk, const gc_box_dims *b, int m1, int m2, in
             return;
         }
         const double q = sqrt(q2), kk = sqrt(kk2); /* rad/m */
-        C[0][1] = 0.0; C[0][2] = 0.0; C[1][2] = 0.0;
+        C[0][1] = 0.0;
+        C[0][2] = 0.0;
+        C[1][2] = 0.0;
         if (q2 == 0.0) { /* k on the k1 axis beyond the low modes: s diag(0, |k1|, |k1|) */
-            C[0][0] = 0.0; C[1][0] = 0.0; C[2][0] = 0.0; C[2][1] = 0.0;
+            C[0][0] = 0.0;
+            C[1][0] = 0.0;
+            C[2][0] = 0.0;
+            C[2][1] = 0.0;
             C[1][1] = C[2][2] = s * fabs(k1);
             return;
         }
@@ -256,7 +276,8 @@ void gc_turbspec_coeff(const gc_vk *vk, const gc_box_dims *b, int m1, int m2, in
             C[2][1] = (m3 > 0 ? -sq : sq) * kk * k2;
             C[2][2] = 0.0;
         } else {
-            C[1][1] = 0.0; C[2][1] = 0.0;
+            C[1][1] = 0.0;
+            C[2][1] = 0.0;
             C[2][2] = s * kk; /* k3 = 0: the third column carries w */
         }
         return;
@@ -308,8 +329,9 @@ void gc_sym3_sqrt(const double A[3][3], double S[3][3])
             rotated = 1;
             const double theta = (aqq - app) / (2.0 * apq);
             /* t = tan of the rotation angle, the smaller root; for |theta| > 1e150 theta^2 would overflow */
-            const double t = fabs(theta) > 1e150 ? 0.5 / theta
-                             : (theta >= 0.0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
+            const double t = fabs(theta) > 1e150
+                                 ? 0.5 / theta
+                                 : (theta >= 0.0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
             const double c = 1.0 / sqrt(t * t + 1.0), s = t * c;
             M[p][p] = app - t * apq;
             M[q][q] = aqq + t * apq;

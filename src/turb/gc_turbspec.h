@@ -30,7 +30,10 @@ typedef struct gc_box_dims {
 } gc_box_dims;
 
 /* Signed mode index of FFT index i on an axis of n points: i for i < n/2, i - n otherwise. */
-static inline int gc_turbspec_mode(int i, int n) { return i < n / 2 ? i : i - n; }
+static inline int gc_turbspec_mode(int i, int n)
+{
+    return i < n / 2 ? i : i - n;
+}
 
 /* Whether mode (m1, m2, m3) is one of the cell-integrated low lateral modes. */
 int gc_turbspec_is_low(const gc_box_dims *b, int m1, int m2, int m3);

@@ -15,9 +15,9 @@
 
 #include <math.h>
 
-#define GC_VK_A_OVER_L 1.3389852790652799886         /* a / L, dimensionless */
-#define GC_VK_CE 1.4527621122109737787               /* energy-spectrum constant, dimensionless */
-#define GC_VK_CE_OVER_4PI 0.11560713564749959891     /* C_E / (4 pi), dimensionless */
+#define GC_VK_A_OVER_L    1.3389852790652799886  /* a / L, dimensionless */
+#define GC_VK_CE          1.4527621122109737787  /* energy-spectrum constant, dimensionless */
+#define GC_VK_CE_OVER_4PI 0.11560713564749959891 /* C_E / (4 pi), dimensionless */
 
 void gc_vk_init(gc_vk *vk, double sigma_mps, double L_m)
 {
@@ -36,11 +36,11 @@ double gc_vk_energy(const gc_vk *vk, double k_radpm)
 
 void gc_vk_tensor(const gc_vk *vk, const double k_radpm[3], double Phi[3][3])
 {
-    const double a = vk->a_m; /* m */
+    const double a = vk->a_m;                                                                      /* m */
     const double k2 = k_radpm[0] * k_radpm[0] + k_radpm[1] * k_radpm[1] + k_radpm[2] * k_radpm[2]; /* rad^2/m^2 */
     /* E/(4 pi k^4), m^7/s^2 */
-    const double c = GC_VK_CE_OVER_4PI * vk->sigma_mps * vk->sigma_mps * a * a * a * a * a *
-                     exp(-17.0 / 6.0 * log1p(a * a * k2));
+    const double c =
+        GC_VK_CE_OVER_4PI * vk->sigma_mps * vk->sigma_mps * a * a * a * a * a * exp(-17.0 / 6.0 * log1p(a * a * k2));
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++)
             Phi[i][j] = c * ((i == j ? k2 : 0.0) - k_radpm[i] * k_radpm[j]);
@@ -48,19 +48,18 @@ void gc_vk_tensor(const gc_vk *vk, const double k_radpm[3], double Phi[3][3])
 
 void gc_vk_factor(const gc_vk *vk, const double k_radpm[3], double G[3][3])
 {
-    const double a = vk->a_m; /* m */
+    const double a = vk->a_m;                                       /* m */
     const double k1 = k_radpm[0], k2 = k_radpm[1], k3 = k_radpm[2]; /* rad/m */
     const double q2 = k2 * k2 + k3 * k3;                            /* rad^2/m^2 */
     const double kk = sqrt(k1 * k1 + q2);                           /* |k|, rad/m */
     /* s = sqrt(E/(4 pi)) / k^2 = sqrt(C_E/(4 pi)) sigma a^2 sqrt(a) x^(-17/12), m^(7/2)/s */
-    const double s = sqrt(GC_VK_CE_OVER_4PI * a) * vk->sigma_mps * a * a *
-                     exp(-17.0 / 12.0 * log1p(a * a * kk * kk));
+    const double s = sqrt(GC_VK_CE_OVER_4PI * a) * vk->sigma_mps * a * a * exp(-17.0 / 12.0 * log1p(a * a * kk * kk));
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++)
             G[i][j] = 0.0;
     if (q2 > 0.0) {
-        const double q = sqrt(q2);   /* rad/m */
-        const double sq = s / q;     /* m^(9/2)/s */
+        const double q = sqrt(q2); /* rad/m */
+        const double sq = s / q;   /* m^(9/2)/s */
         G[0][0] = s * q;
         G[1][0] = -sq * k1 * k2;
         G[2][0] = -sq * k1 * k3;
@@ -85,6 +84,5 @@ double gc_vk_spectrum_u(const gc_vk *vk, double Omega_radpm)
 double gc_vk_spectrum_vw(const gc_vk *vk, double Omega_radpm)
 {
     const double aW2 = vk->a_m * vk->a_m * Omega_radpm * Omega_radpm; /* (a Omega)^2 */
-    return vk->sigma_mps * vk->sigma_mps * (vk->L_m / M_PI) * (1.0 + 8.0 / 3.0 * aW2) *
-           exp(-11.0 / 6.0 * log1p(aW2));
+    return vk->sigma_mps * vk->sigma_mps * (vk->L_m / M_PI) * (1.0 + 8.0 / 3.0 * aW2) * exp(-11.0 / 6.0 * log1p(aW2));
 }

@@ -28,9 +28,9 @@ typedef struct gc_ini_lines {
     void (*report)(void *user, const struct gc_ini_lines *r, gc_ini_problem what, const char *detail);
     void *user;
     /* kept by gc_ini_read_line */
-    int line;      /* number of the line read last, from 1 */
-    int too_long;  /* that line was longer than inih's buffer (its rest was consumed) */
-    int indented;  /* that line starts with white space (inih reads it as a continuation) */
+    int line;                              /* number of the line read last, from 1 */
+    int too_long;                          /* that line was longer than inih's buffer (its rest was consumed) */
+    int indented;                          /* that line starts with white space (inih reads it as a continuation) */
     int section_line[GC_INI_MAX_SECTIONS]; /* first header line of each known section, 0 = none yet */
 } gc_ini_lines;
 

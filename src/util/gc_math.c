@@ -10,9 +10,15 @@ void gc_rot321(const double e_rad[3], double R[3][3])
     const double cf = cos(e_rad[0]), sf = sin(e_rad[0]);
     const double ct = cos(e_rad[1]), st = sin(e_rad[1]);
     const double cp = cos(e_rad[2]), sp = sin(e_rad[2]);
-    R[0][0] = ct * cp; R[0][1] = sf * st * cp - cf * sp; R[0][2] = cf * st * cp + sf * sp;
-    R[1][0] = ct * sp; R[1][1] = sf * st * sp + cf * cp; R[1][2] = cf * st * sp - sf * cp;
-    R[2][0] = -st;     R[2][1] = sf * ct;                R[2][2] = cf * ct;
+    R[0][0] = ct * cp;
+    R[0][1] = sf * st * cp - cf * sp;
+    R[0][2] = cf * st * cp + sf * sp;
+    R[1][0] = ct * sp;
+    R[1][1] = sf * st * sp + cf * cp;
+    R[1][2] = cf * st * sp - sf * cp;
+    R[2][0] = -st;
+    R[2][1] = sf * ct;
+    R[2][2] = cf * ct;
 }
 
 void gc_mat3_mul_vec(const double R[3][3], const double x[3], double y[3])
@@ -50,9 +56,13 @@ int gc_solve(int n, double *A, double *b, double pivot_min)
             return -1;
         if (piv != c) {
             for (int k = 0; k < n; k++) {
-                double t = A[c * n + k]; A[c * n + k] = A[piv * n + k]; A[piv * n + k] = t;
+                double t = A[c * n + k];
+                A[c * n + k] = A[piv * n + k];
+                A[piv * n + k] = t;
             }
-            double t = b[c]; b[c] = b[piv]; b[piv] = t;
+            double t = b[c];
+            b[c] = b[piv];
+            b[piv] = t;
         }
         for (int r = c + 1; r < n; r++) {
             const double m = A[r * n + c] / A[c * n + c];

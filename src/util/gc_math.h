@@ -23,6 +23,9 @@ int gc_solve(int n, double *A, double *b, double pivot_min);
 /* Inverse of a small n x n matrix (n <= 8) into Ainv; A is not modified. Returns 0 or -1 if singular. */
 int gc_invert(int n, const double *A, double *Ainv);
 
-static inline double gc_clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
+static inline double gc_clamp(double x, double lo, double hi)
+{
+    return x < lo ? lo : (x > hi ? hi : x);
+}
 
 #endif

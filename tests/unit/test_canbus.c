@@ -24,12 +24,12 @@
 
 #include "gc_alloc.h" /* the heap-call counter (gc_canbus_cycle must allocate nothing): defines malloc() and friends */
 
-#define PERIOD_US 2000u
-#define CPM 100000.0   /* counts per metre */
-#define OFFSET_M 0.5   /* leg at 0 counts */
-#define FOLLOW_M 0.005 /* following error limit */
+#define PERIOD_US  2000u
+#define CPM        100000.0 /* counts per metre */
+#define OFFSET_M   0.5      /* leg at 0 counts */
+#define FOLLOW_M   0.005    /* following error limit */
 #define HB_PROD_MS 100u
-#define HB_TMO_MS 250u
+#define HB_TMO_MS  250u
 
 static const uint8_t IDS[6] = {3, 4, 5, 6, 7, 9}; /* not 1..6: catches index / id mix-ups */
 
@@ -47,10 +47,19 @@ typedef struct bench {
     int max_sdo; /* most SDO requests the drives received in one cycle */
 } bench;
 
-static int32_t rpdo_target(const gc_can_frame *f) { return (int32_t)gc_fd_le32(f->data + 2); }
-static uint16_t rpdo_cw(const gc_can_frame *f) { return (uint16_t)(f->data[0] | (f->data[1] << 8)); }
+static int32_t rpdo_target(const gc_can_frame *f)
+{
+    return (int32_t)gc_fd_le32(f->data + 2);
+}
+static uint16_t rpdo_cw(const gc_can_frame *f)
+{
+    return (uint16_t)(f->data[0] | (f->data[1] << 8));
+}
 
-static void inject(bench *b, const gc_can_frame *f) { assert_int_equal(gc_can_fake_inject(&b->fd.fk, f), 0); }
+static void inject(bench *b, const gc_can_frame *f)
+{
+    assert_int_equal(gc_can_fake_inject(&b->fd.fk, f), 0);
+}
 
 /* Frame k the master sent in the last step (asserted present). */
 static const gc_can_frame *sent(const bench *b, unsigned k)

@@ -68,10 +68,14 @@ static void test_decode_exhaustive(void **state)
     const struct {
         uint16_t mask, value;
         gc_cia402_state s;
-    } t[] = {{0x4F, 0x00, GC_402_NOT_READY},         {0x4F, 0x40, GC_402_SWITCH_ON_DISABLED},
-             {0x6F, 0x21, GC_402_READY_TO_SWITCH_ON}, {0x6F, 0x23, GC_402_SWITCHED_ON},
-             {0x6F, 0x27, GC_402_OPERATION_ENABLED},  {0x6F, 0x07, GC_402_QUICK_STOP_ACTIVE},
-             {0x4F, 0x0F, GC_402_FAULT_REACTION_ACTIVE}, {0x4F, 0x08, GC_402_FAULT}};
+    } t[] = {{0x4F, 0x00, GC_402_NOT_READY},
+             {0x4F, 0x40, GC_402_SWITCH_ON_DISABLED},
+             {0x6F, 0x21, GC_402_READY_TO_SWITCH_ON},
+             {0x6F, 0x23, GC_402_SWITCHED_ON},
+             {0x6F, 0x27, GC_402_OPERATION_ENABLED},
+             {0x6F, 0x07, GC_402_QUICK_STOP_ACTIVE},
+             {0x4F, 0x0F, GC_402_FAULT_REACTION_ACTIVE},
+             {0x4F, 0x08, GC_402_FAULT}};
     for (uint32_t sw = 0; sw <= 0xFFFF; sw++) {
         int matches = 0;
         gc_cia402_state want = GC_402_UNKNOWN;
@@ -94,21 +98,30 @@ typedef struct drive_emu {
     int qs_cycles;       /* quick stop active lasts this many cycles, then switch on disabled */
     int fra_cycles;      /* fault reaction lasts this many cycles, then fault */
     int timer;
-    int edges;           /* rising edges of bit 7 seen in fault */
+    int edges; /* rising edges of bit 7 seen in fault */
 } drive_emu;
 
 static uint16_t emu_sw(const drive_emu *e)
 {
     switch (e->s) {
-    case GC_402_NOT_READY: return 0x0000;
-    case GC_402_SWITCH_ON_DISABLED: return 0x0250;
-    case GC_402_READY_TO_SWITCH_ON: return 0x0231;
-    case GC_402_SWITCHED_ON: return 0x0233;
-    case GC_402_OPERATION_ENABLED: return 0x1637;
-    case GC_402_QUICK_STOP_ACTIVE: return 0x0217;
-    case GC_402_FAULT_REACTION_ACTIVE: return 0x021F;
-    case GC_402_FAULT: return 0x0218;
-    default: return 0x0001;
+    case GC_402_NOT_READY:
+        return 0x0000;
+    case GC_402_SWITCH_ON_DISABLED:
+        return 0x0250;
+    case GC_402_READY_TO_SWITCH_ON:
+        return 0x0231;
+    case GC_402_SWITCHED_ON:
+        return 0x0233;
+    case GC_402_OPERATION_ENABLED:
+        return 0x1637;
+    case GC_402_QUICK_STOP_ACTIVE:
+        return 0x0217;
+    case GC_402_FAULT_REACTION_ACTIVE:
+        return 0x021F;
+    case GC_402_FAULT:
+        return 0x0218;
+    default:
+        return 0x0001;
     }
 }
 
@@ -123,7 +136,9 @@ static void emu_apply(drive_emu *e, uint16_t cw)
     const int switch_on = !bit7 && (cw & 0x0F) == 0x07;
     const int enable_op = !bit7 && (cw & 0x0F) == 0x0F;
     switch (e->s) {
-    case GC_402_NOT_READY: e->s = GC_402_SWITCH_ON_DISABLED; break;
+    case GC_402_NOT_READY:
+        e->s = GC_402_SWITCH_ON_DISABLED;
+        break;
     case GC_402_SWITCH_ON_DISABLED:
         if (shutdown)
             e->s = GC_402_READY_TO_SWITCH_ON;
@@ -170,7 +185,8 @@ static void emu_apply(drive_emu *e, uint16_t cw)
                 e->s = GC_402_SWITCH_ON_DISABLED;
         }
         break;
-    default: break;
+    default:
+        break;
     }
 }
 
@@ -269,8 +285,8 @@ static void test_fault_reset_repeats_when_fault_persists(void **state)
     gc_cia402_set_target(&d, GC_402_TARGET_ENABLED);
     run(&d, &e, 16, cw);
     assert_cws(cw,
-               (const uint16_t[]){0x00, 0x80, 0x00, 0x00, 0x00, 0x00, 0x00, 0x80, 0x00, 0x00, 0x00, 0x00, 0x00,
-                                  0x80, 0x00, 0x00},
+               (const uint16_t[]){0x00, 0x80, 0x00, 0x00, 0x00, 0x00, 0x00, 0x80, 0x00, 0x00, 0x00, 0x00, 0x00, 0x80,
+                                  0x00, 0x00},
                16);
     assert_int_equal(e.edges, 3);
     assert_int_equal(d.fault_resets, 3);

@@ -69,10 +69,10 @@ static void test_classify(void **state)
         uint16_t id;
         gc_co_kind kind;
         uint8_t node;
-    } c[] = {{0x000, GC_CO_NMT, 0},          {0x080, GC_CO_SYNC, 0},         {0x085, GC_CO_EMCY, 5},
-             {0x181, GC_CO_TPDO1, 1},        {0x206, GC_CO_RPDO1, 6},        {0x5FF, GC_CO_SDO_RESPONSE, 127},
-             {0x603, GC_CO_SDO_REQUEST, 3},  {0x704, GC_CO_HEARTBEAT, 4},    {0x180, GC_CO_OTHER, 0},
-             {0x281, GC_CO_OTHER, 0},        {0x700, GC_CO_OTHER, 0}};
+    } c[] = {{0x000, GC_CO_NMT, 0},         {0x080, GC_CO_SYNC, 0},      {0x085, GC_CO_EMCY, 5},
+             {0x181, GC_CO_TPDO1, 1},       {0x206, GC_CO_RPDO1, 6},     {0x5FF, GC_CO_SDO_RESPONSE, 127},
+             {0x603, GC_CO_SDO_REQUEST, 3}, {0x704, GC_CO_HEARTBEAT, 4}, {0x180, GC_CO_OTHER, 0},
+             {0x281, GC_CO_OTHER, 0},       {0x700, GC_CO_OTHER, 0}};
     for (size_t i = 0; i < sizeof c / sizeof c[0]; i++) {
         const gc_can_frame f = mk(c[i].id, 0, NULL);
         uint8_t node = 99;
@@ -130,8 +130,7 @@ static void test_emcy_decode(void **state)
     f = mk(0x080, 0, NULL); /* SYNC, not EMCY */
     assert_int_equal(gc_co_decode_emcy(&f, &e), -EBADMSG);
     /* every code REFERENCE names has its own text; others get their class */
-    const uint16_t named[] = {0x0000, 0x1000, 0x2300, 0x3200, 0x4200, 0x8110,
-                              0x8120, 0x8130, 0x8140, 0x8250, 0x8611};
+    const uint16_t named[] = {0x0000, 0x1000, 0x2300, 0x3200, 0x4200, 0x8110, 0x8120, 0x8130, 0x8140, 0x8250, 0x8611};
     for (size_t i = 0; i < sizeof named / sizeof named[0]; i++)
         assert_null(strstr(gc_co_emcy_text(named[i]), "class"));
     assert_string_equal(gc_co_emcy_text(0x2310), "current, device output side (class)");
@@ -249,8 +248,8 @@ static gc_co_busload load(double hz, int rpdo, int tpdo, double hb_ms)
     gc_co_busload out;
     char err[160];
     assert_int_equal(gc_co_busload_compute(&cfg, &out, err, sizeof err), 0);
-    print_message("# %4.0f Hz, RPDO %d B, TPDO %d B, heartbeat %g ms: %.2f %% nominal, %.2f %% worst\n", hz, rpdo,
-                  tpdo, hb_ms, out.nominal_pct, out.worst_pct);
+    print_message("# %4.0f Hz, RPDO %d B, TPDO %d B, heartbeat %g ms: %.2f %% nominal, %.2f %% worst\n", hz, rpdo, tpdo,
+                  hb_ms, out.nominal_pct, out.worst_pct);
     return out;
 }
 

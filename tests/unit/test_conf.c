@@ -25,24 +25,24 @@
 #include "core/gc_conf.h"
 #include "gc_testutil.h"
 
-#define T_PI 3.14159265358979323846
-#define T_DEG_RAD (T_PI / 180.0) /* rad per deg */
-#define T_SHIPPED "plugin.conf"  /* the shipped file, relative to the repository root */
-#define T_ERR_LEN 512            /* error buffer, bytes */
-#define T_PATH_LEN 4096          /* temporary file name buffer, bytes */
-#define T_MAX_NEEDLES 4          /* substrings one error case checks */
+#define T_PI          3.14159265358979323846
+#define T_DEG_RAD     (T_PI / 180.0) /* rad per deg */
+#define T_SHIPPED     "plugin.conf"  /* the shipped file, relative to the repository root */
+#define T_ERR_LEN     512            /* error buffer, bytes */
+#define T_PATH_LEN    4096           /* temporary file name buffer, bytes */
+#define T_MAX_NEEDLES 4              /* substrings one error case checks */
 
 /* ASSERT_NEAR (gc_testutil.h) with tol 0: the file's decimal, parsed exactly. */
 
 /* Checks an HP parameter set against wn (rad/s), zeta (-) and wb (rad/s), exactly. */
-#define ASSERT_HP(hp, wn, z, wb)                                                                       \
-    do {                                                                                               \
-        ASSERT_NEAR((hp).wn_radps, (wn), 0.0);                                                         \
-        ASSERT_NEAR((hp).zeta, (z), 0.0);                                                              \
-        ASSERT_NEAR((hp).wb_radps, (wb), 0.0);                                                         \
+#define ASSERT_HP(hp, wn, z, wb)               \
+    do {                                       \
+        ASSERT_NEAR((hp).wn_radps, (wn), 0.0); \
+        ASSERT_NEAR((hp).zeta, (z), 0.0);      \
+        ASSERT_NEAR((hp).wb_radps, (wb), 0.0); \
     } while (0)
 
-static char *g_shipped;    /* text of the shipped plugin.conf */
+static char *g_shipped;     /* text of the shipped plugin.conf */
 static int g_shipped_lines; /* its number of lines */
 
 /* --- text helpers --- */
@@ -119,8 +119,7 @@ static t_entry t_find_entry(const char *text, const char *section, const char *k
         const char *next = eol ? eol + 1 : p + strlen(p);
         if (*p == '[') {
             in_section = strncmp(p, header, strlen(header)) == 0;
-        } else if (in_section && strncmp(p, key, klen) == 0 &&
-                   (p[klen] == ' ' || p[klen] == '\t' || p[klen] == '=')) {
+        } else if (in_section && strncmp(p, key, klen) == 0 && (p[klen] == ' ' || p[klen] == '\t' || p[klen] == '=')) {
             t_entry e = {(size_t)(p - text), (size_t)(next - text), t_line_of(text, (size_t)(p - text))};
             while (whole && (text[e.end] == ' ' || text[e.end] == '\t')) {
                 const char *ceol = strchr(text + e.end, '\n');
@@ -270,26 +269,26 @@ static void test_shipped_loads(void **state)
     assert_false(c.thread);
     assert_int_equal(c.turb_source, GC_TURB_HOST);
     assert_true(c.augment.enabled);
-    ASSERT_NEAR(c.augment.tf_gain, 65.0, 0.0);      /* 1/s^3 */
+    ASSERT_NEAR(c.augment.tf_gain, 65.0, 0.0);       /* 1/s^3 */
     ASSERT_NEAR(c.augment.tf_pole_radps, 10.0, 0.0); /* rad/s */
     ASSERT_NEAR(c.augment.scale, 0.5, 0.0);          /* - */
-    ASSERT_HP(c.augment.hp_z, 2.0, 1.0, 0.5); /* shipped: tuned for the base */
-    ASSERT_NEAR(c.washout.scale[2], 0.5, 0.0); /* scale_z, - */
+    ASSERT_HP(c.augment.hp_z, 2.0, 1.0, 0.5);        /* shipped: tuned for the base */
+    ASSERT_NEAR(c.washout.scale[2], 0.5, 0.0);       /* scale_z, - */
     ASSERT_HP(c.washout.hp_trans[2], 1.0, 1.0, 0.2);
     ASSERT_NEAR(c.washout.tilt_rate_limit_radps, 3.0 * T_PI / 180.0, 1e-15); /* 3 deg/s in rad/s */
-    ASSERT_NEAR(c.base_joints_m[2][0], -0.5202, 0.0); /* base joint 3, m */
+    ASSERT_NEAR(c.base_joints_m[2][0], -0.5202, 0.0);                        /* base joint 3, m */
     ASSERT_NEAR(c.base_joints_m[2][1], 1.3588, 0.0);
     ASSERT_NEAR(c.base_joints_m[2][2], 0.0, 0.0);
     ASSERT_NEAR(c.top_joints_m[3][0], -0.7072, 0.0); /* top joint 4, m */
     ASSERT_NEAR(c.top_joints_m[3][1], 0.0631, 0.0);
-    ASSERT_NEAR(c.neutral_height_m, 1.5953, 0.0);    /* m */
-    ASSERT_NEAR(c.legs.leg_min_m, 1.727, 0.0);       /* m */
-    ASSERT_NEAR(c.legs.leg_max_m, 2.134, 0.0);       /* m */
-    ASSERT_NEAR(c.legs.speed_max_mps, 0.6, 0.0);     /* m/s */
-    ASSERT_NEAR(c.legs.accel_max_mps2, 8.0, 0.0);    /* m/s^2 */
-    ASSERT_NEAR(c.pilot_offset_m[0], 0.5, 0.0);      /* m */
-    ASSERT_NEAR(c.pilot_offset_m[1], -0.5, 0.0);     /* m */
-    ASSERT_NEAR(c.pilot_offset_m[2], -1.2, 0.0);     /* m */
+    ASSERT_NEAR(c.neutral_height_m, 1.5953, 0.0); /* m */
+    ASSERT_NEAR(c.legs.leg_min_m, 1.727, 0.0);    /* m */
+    ASSERT_NEAR(c.legs.leg_max_m, 2.134, 0.0);    /* m */
+    ASSERT_NEAR(c.legs.speed_max_mps, 0.6, 0.0);  /* m/s */
+    ASSERT_NEAR(c.legs.accel_max_mps2, 8.0, 0.0); /* m/s^2 */
+    ASSERT_NEAR(c.pilot_offset_m[0], 0.5, 0.0);   /* m */
+    ASSERT_NEAR(c.pilot_offset_m[1], -0.5, 0.0);  /* m */
+    ASSERT_NEAR(c.pilot_offset_m[2], -1.2, 0.0);  /* m */
     assert_false(c.can_enabled);
 }
 
@@ -316,10 +315,10 @@ static void test_minimal_defaults(void **state)
     assert_false(c.thread);
     assert_int_equal(c.turb_source, GC_TURB_HOST);
     assert_true(c.augment.enabled);
-    ASSERT_NEAR(c.augment.tf_gain, 65.0, 0.0);      /* 1/s^3 */
-    ASSERT_NEAR(c.augment.tf_pole_radps, 10.0, 0.0); /* rad/s */
-    ASSERT_NEAR(c.augment.scale, 0.5, 0.0);          /* - */
-    ASSERT_HP(c.augment.hp_z, 1.0, 1.0, 0.2);        /* rad/s, -, rad/s */
+    ASSERT_NEAR(c.augment.tf_gain, 65.0, 0.0);              /* 1/s^3 */
+    ASSERT_NEAR(c.augment.tf_pole_radps, 10.0, 0.0);        /* rad/s */
+    ASSERT_NEAR(c.augment.scale, 0.5, 0.0);                 /* - */
+    ASSERT_HP(c.augment.hp_z, 1.0, 1.0, 0.2);               /* rad/s, -, rad/s */
     const double scale[6] = {0.6, 0.6, 0.5, 0.6, 0.6, 0.6}; /* x y z p q r, - */
     for (int i = 0; i < 6; i++)
         ASSERT_NEAR(c.washout.scale[i], scale[i], 0.0);
@@ -381,8 +380,7 @@ static void test_inline_comment(void **state)
 {
     (void)state;
     gc_conf c;
-    char *text = t_splice(g_shipped, t_find_entry(g_shipped, "washout", "scale_x", false),
-                          "scale_x = 0.5 ; comment");
+    char *text = t_splice(g_shipped, t_find_entry(g_shipped, "washout", "scale_x", false), "scale_x = 0.5 ; comment");
     char *text2 = t_splice(text, t_find_entry(text, "platform", "base_joints_m", false),
                            "base_joints_m =  1.4369 -0.2289 0.0 ; first joint, m");
     t_expect_loads(text2, &c);
@@ -481,9 +479,9 @@ static void test_err_buffer(void **state)
     char path[T_PATH_LEN];
     t_temp_name(path, sizeof path, false);
     gc_conf c;
-    assert_int_equal(gc_conf_load(&c, path, NULL, 0), -1);   /* cannot open */
-    assert_int_equal(gc_conf_load(&c, path, NULL, 64), -1);  /* NULL buffer with a length, bytes */
-    assert_int_equal(gc_conf_load(&c, NULL, NULL, 0), -1);   /* no path at all */
+    assert_int_equal(gc_conf_load(&c, path, NULL, 0), -1);  /* cannot open */
+    assert_int_equal(gc_conf_load(&c, path, NULL, 64), -1); /* NULL buffer with a length, bytes */
+    assert_int_equal(gc_conf_load(&c, NULL, NULL, 0), -1);  /* no path at all */
 
     char buf[16];
     memset(buf, 'X', sizeof buf);
@@ -532,109 +530,282 @@ typedef struct t_bad_case {
     const char *needles[T_MAX_NEEDLES];
 } t_bad_case;
 
-#define WASHOUT_KEYS                                                                                   \
-    "known: scale_x scale_y scale_z scale_p scale_q scale_r hp_x hp_y hp_z hp_p hp_q hp_r tilt_lp "    \
+#define WASHOUT_KEYS                                                                                \
+    "known: scale_x scale_y scale_z scale_p scale_q scale_r hp_x hp_y hp_z hp_p hp_q hp_r tilt_lp " \
     "tilt_rate_limit_degps)"
 
 static const t_bad_case BAD_CASES[] = {
-    {"unknown_section", T_APPEND, NULL, NULL, "[sky]\ncolour = blue\n", 1,
+    {"unknown_section",
+     T_APPEND,
+     NULL,
+     NULL,
+     "[sky]\ncolour = blue\n",
+     1,
      {"unknown section [sky]", "known: motion turbulence augmentation washout platform can"}},
-    {"unknown_key", T_LINE, "washout", "scale_x", "scale_w = 0.6", 0,
+    {"unknown_key",
+     T_LINE,
+     "washout",
+     "scale_x",
+     "scale_w = 0.6",
+     0,
      {"unknown key 'scale_w' in [washout]", WASHOUT_KEYS}},
     {"missing_value", T_LINE, "washout", "scale_x", "scale_x =", 0, {"[washout] scale_x: missing value"}},
-    {"count_hp_x_two", T_LINE, "washout", "hp_x", "hp_x = 0.8 1.0", 0,
-     {"[washout] hp_x: expects 3 numbers", "got 2"}},
-    {"count_hp_p_three", T_LINE, "washout", "hp_p", "hp_p = 1.0 1.0 0.2", 0,
+    {"count_hp_x_two", T_LINE, "washout", "hp_x", "hp_x = 0.8 1.0", 0, {"[washout] hp_x: expects 3 numbers", "got 2"}},
+    {"count_hp_p_three",
+     T_LINE,
+     "washout",
+     "hp_p",
+     "hp_p = 1.0 1.0 0.2",
+     0,
      {"[washout] hp_p: too many numbers: expects 2"}},
-    {"count_joints_17", T_LINE, "platform", "base_joints_m", "base_joints_m =  1.4369 -0.2289", 0,
+    {"count_joints_17",
+     T_LINE,
+     "platform",
+     "base_joints_m",
+     "base_joints_m =  1.4369 -0.2289",
+     0,
      {"[platform] base_joints_m: expects 18 numbers", "got 17"}},
     /* the 19th number is on the last continuation line, five lines below the key */
-    {"count_joints_19", T_LINE, "platform", "base_joints_m", "base_joints_m =  1.4369 -0.2289 0.0 0.0", 5,
+    {"count_joints_19",
+     T_LINE,
+     "platform",
+     "base_joints_m",
+     "base_joints_m =  1.4369 -0.2289 0.0 0.0",
+     5,
      {"[platform] base_joints_m: too many numbers: expects 18"}},
-    {"nan_abc", T_LINE, "washout", "scale_x", "scale_x = abc", 0,
-     {"[washout] scale_x: 'abc' is not a finite number"}},
-    {"nan_trailing", T_LINE, "washout", "scale_x", "scale_x = 0.6x", 0,
+    {"nan_abc", T_LINE, "washout", "scale_x", "scale_x = abc", 0, {"[washout] scale_x: 'abc' is not a finite number"}},
+    {"nan_trailing",
+     T_LINE,
+     "washout",
+     "scale_x",
+     "scale_x = 0.6x",
+     0,
      {"[washout] scale_x: '0.6x' is not a finite number"}},
-    {"nan_nan", T_LINE, "washout", "scale_x", "scale_x = nan", 0,
-     {"[washout] scale_x: 'nan' is not a finite number"}},
-    {"nan_inf", T_LINE, "washout", "scale_x", "scale_x = inf", 0,
-     {"[washout] scale_x: 'inf' is not a finite number"}},
-    {"nan_overflow", T_LINE, "washout", "scale_x", "scale_x = 1e999", 0,
+    {"nan_nan", T_LINE, "washout", "scale_x", "scale_x = nan", 0, {"[washout] scale_x: 'nan' is not a finite number"}},
+    {"nan_inf", T_LINE, "washout", "scale_x", "scale_x = inf", 0, {"[washout] scale_x: 'inf' is not a finite number"}},
+    {"nan_overflow",
+     T_LINE,
+     "washout",
+     "scale_x",
+     "scale_x = 1e999",
+     0,
      {"[washout] scale_x: '1e999' is not a finite number"}},
-    {"nan_in_list", T_LINE, "platform", "base_joints_m", "base_joints_m =  1.4369 -0.2289 zero", 0,
+    {"nan_in_list",
+     T_LINE,
+     "platform",
+     "base_joints_m",
+     "base_joints_m =  1.4369 -0.2289 zero",
+     0,
      {"[platform] base_joints_m: 'zero' is not a finite number"}},
-    {"range_scale", T_LINE, "washout", "scale_x", "scale_x = 2.5", 0,
-     {"[washout] scale_x: 2.5", "outside [0, 2]"}},
-    {"range_scale_negative", T_LINE, "washout", "scale_x", "scale_x = -0.1", 0,
+    {"range_scale", T_LINE, "washout", "scale_x", "scale_x = 2.5", 0, {"[washout] scale_x: 2.5", "outside [0, 2]"}},
+    {"range_scale_negative",
+     T_LINE,
+     "washout",
+     "scale_x",
+     "scale_x = -0.1",
+     0,
      {"[washout] scale_x: -0.1", "outside [0, 2]"}},
-    {"range_rate", T_LINE, "motion", "rate_hz", "rate_hz = 10", 0,
-     {"[motion] rate_hz: 10 Hz is outside [50, 5000]"}},
-    {"range_hp_wn_zero", T_LINE, "washout", "hp_x", "hp_x = 0 1.0 0", 0,
+    {"range_rate", T_LINE, "motion", "rate_hz", "rate_hz = 10", 0, {"[motion] rate_hz: 10 Hz is outside [50, 5000]"}},
+    {"range_hp_wn_zero",
+     T_LINE,
+     "washout",
+     "hp_x",
+     "hp_x = 0 1.0 0",
+     0,
      {"[washout] hp_x: wn = 0 rad/s must be in (0, "}},
-    {"range_hp_zeta_zero", T_LINE, "washout", "hp_x", "hp_x = 0.8 0 0", 0,
+    {"range_hp_zeta_zero",
+     T_LINE,
+     "washout",
+     "hp_x",
+     "hp_x = 0.8 0 0",
+     0,
      {"[washout] hp_x: zeta = 0 must be in (0, 5]"}},
-    {"range_hp_wb_negative", T_LINE, "washout", "hp_x", "hp_x = 0.8 1.0 -0.1", 0,
+    {"range_hp_wb_negative",
+     T_LINE,
+     "washout",
+     "hp_x",
+     "hp_x = 0.8 1.0 -0.1",
+     0,
      {"[washout] hp_x: wb = -0.1 rad/s must be 0"}},
     /* a tenth of Nyquist at 500 Hz: 0.1 * pi * 500 = 157.08 rad/s */
-    {"range_hp_wn_nyquist", T_LINE, "washout", "hp_x", "hp_x = 200 1.0 0", 0,
+    {"range_hp_wn_nyquist",
+     T_LINE,
+     "washout",
+     "hp_x",
+     "hp_x = 200 1.0 0",
+     0,
      {"[washout] hp_x: wn = 200 rad/s must be in (0, 157.08]", "a tenth of Nyquist at 500 Hz"}},
-    {"range_aug_hp_wn_nyquist", T_LINE, "augmentation", "hp_z", "hp_z = 200 1.0 0.2", 0,
+    {"range_aug_hp_wn_nyquist",
+     T_LINE,
+     "augmentation",
+     "hp_z",
+     "hp_z = 200 1.0 0.2",
+     0,
      {"[augmentation] hp_z: wn = 200 rad/s", "a tenth of Nyquist"}},
-    {"range_tilt_rate_zero", T_LINE, "washout", "tilt_rate_limit_degps", "tilt_rate_limit_degps = 0", 0,
+    {"range_tilt_rate_zero",
+     T_LINE,
+     "washout",
+     "tilt_rate_limit_degps",
+     "tilt_rate_limit_degps = 0",
+     0,
      {"[washout] tilt_rate_limit_degps: 0 deg/s is outside (0, 30]"}},
-    {"missing_required_leg_min", T_DELETE, "platform", "leg_min_m", NULL, 0,
+    {"missing_required_leg_min",
+     T_DELETE,
+     "platform",
+     "leg_min_m",
+     NULL,
+     0,
      {"[platform] leg_min_m: missing (required"}},
-    {"missing_required_base_joints", T_DELETE, "platform", "base_joints_m", NULL, 0,
+    {"missing_required_base_joints",
+     T_DELETE,
+     "platform",
+     "base_joints_m",
+     NULL,
+     0,
      {"[platform] base_joints_m: missing (required"}},
-    {"bad_boolean", T_LINE, "augmentation", "enabled", "enabled = maybe", 0,
+    {"bad_boolean",
+     T_LINE,
+     "augmentation",
+     "enabled",
+     "enabled = maybe",
+     0,
      {"[augmentation] enabled: 'maybe' is not a boolean"}},
-    {"bad_enum", T_LINE, "turbulence", "source", "source = sky", 0,
+    {"bad_enum",
+     T_LINE,
+     "turbulence",
+     "source",
+     "source = sky",
+     0,
      {"[turbulence] source: 'sky' is not one of off|host|plugin"}},
     {"syntax_no_equals", T_LINE, "washout", "scale_x", "scale_x 0.6", 0, {"syntax error"}},
-    {"legs_max_not_above_min", T_LINE, "platform", "leg_max_m", "leg_max_m = 1.727", 0,
+    {"legs_max_not_above_min",
+     T_LINE,
+     "platform",
+     "leg_max_m",
+     "leg_max_m = 1.727",
+     0,
      {"[platform] leg_max_m: 1.727 m must be above leg_min_m = 1.727 m"}},
-    {"neutral_outside_legs", T_LINE, "platform", "neutral_height_m", "neutral_height_m = 1.0", 0,
+    {"neutral_outside_legs",
+     T_LINE,
+     "platform",
+     "neutral_height_m",
+     "neutral_height_m = 1.0",
+     0,
      {"[platform] neutral_height_m: ", "outside"}},
     /* top joint 1 shifted 0.05 m in x: the centroid moves 0.05/6 m off the platform origin */
-    {"top_joints_off_centre", T_LINE, "platform", "top_joints_m", "top_joints_m =   0.4583 -0.5809 0.0", 0,
+    {"top_joints_off_centre",
+     T_LINE,
+     "platform",
+     "top_joints_m",
+     "top_joints_m =   0.4583 -0.5809 0.0",
+     0,
      {"[platform] top_joints_m: ", "centroid"}},
     /* all six top joints at the platform origin: no leg can rotate the platform */
-    {"top_joints_singular", T_ENTRY, "platform", "top_joints_m",
-     "top_joints_m = 0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0", 0,
+    {"top_joints_singular",
+     T_ENTRY,
+     "platform",
+     "top_joints_m",
+     "top_joints_m = 0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0",
+     0,
      {"[platform] top_joints_m: ", "singular"}},
     /* regressions of loader bugs found by this suite */
     {"unknown_empty_section", T_APPEND, NULL, NULL, "[sky]\n", 1, {"unknown section [sky]"}},
     {"indented_section", T_APPEND, NULL, NULL, "  [can]\n", 1, {"[section] header must start in column 1"}},
     /* a 64-character number used to be cut in two, the tail read as a third number (wb = 2) */
-    {"long_number_not_split", T_LINE, "washout", "hp_x",
-     "hp_x = 0.8 1.000000000000000000000000000000000000000000000000000000000000000002", 0,
+    {"long_number_not_split",
+     T_LINE,
+     "washout",
+     "hp_x",
+     "hp_x = 0.8 1.000000000000000000000000000000000000000000000000000000000000000002",
+     0,
      {"[washout] hp_x: expects 3 numbers", "got 2"}},
     /* a syntax error before another error is the one reported */
     {"syntax_error_first", T_LINE, "motion", "rate_hz", "rate_hz 500\nbogus = 1", 0, {"syntax error"}},
-    {"indented_key_line", T_LINE, "washout", "scale_y", "  scale_y = 0.6", 0,
+    {"indented_key_line",
+     T_LINE,
+     "washout",
+     "scale_y",
+     "  scale_y = 0.6",
+     0,
      {"[washout] scale_x: ", "start key lines in column 1"}},
-    {"indented_single_value", T_LINE, "washout", "scale_y", "    0.7", 0,
+    {"indented_single_value",
+     T_LINE,
+     "washout",
+     "scale_y",
+     "    0.7",
+     0,
      {"[washout] scale_x: ", "takes a single value"}},
-    {"joint_out_of_range", T_LINE, "platform", "base_joints_m", "base_joints_m =  1.4369 -0.2289 60", 0,
+    {"joint_out_of_range",
+     T_LINE,
+     "platform",
+     "base_joints_m",
+     "base_joints_m =  1.4369 -0.2289 60",
+     0,
      {"[platform] base_joints_m: joint 1 z = 60 m is outside [-50, 50]"}},
-    {"rt_priority_range", T_LINE, "motion", "rt_priority", "rt_priority = 100", 0,
+    {"rt_priority_range",
+     T_LINE,
+     "motion",
+     "rt_priority",
+     "rt_priority = 100",
+     0,
      {"[motion] rt_priority: 100 is outside [0, 99]"}},
     /* [turbulence] */
-    {"turb_grid_odd", T_LINE, "turbulence", "grid", "grid = 8192 31 32", 0,
+    {"turb_grid_odd",
+     T_LINE,
+     "turbulence",
+     "grid",
+     "grid = 8192 31 32",
+     0,
      {"[turbulence] grid: every count must be even"}},
-    {"turb_grid_fraction", T_LINE, "turbulence", "grid", "grid = 8192 32.5 32", 0,
+    {"turb_grid_fraction",
+     T_LINE,
+     "turbulence",
+     "grid",
+     "grid = 8192 32.5 32",
+     0,
      {"[turbulence] grid: y = 32.5 is not a whole number"}},
-    {"turb_grid_small", T_LINE, "turbulence", "grid", "grid = 8192 2 32", 0,
+    {"turb_grid_small",
+     T_LINE,
+     "turbulence",
+     "grid",
+     "grid = 8192 2 32",
+     0,
      {"[turbulence] grid: y = 2 is outside [4, 65536]"}},
     {"turb_grid_huge", T_LINE, "turbulence", "grid", "grid = 65536 4096 4096", 0, {"at most 2^28"}},
-    {"turb_sigma_and_intensity", T_LINE, "turbulence", "length_scale_m", "sigma_mps = 2.0", 0,
+    {"turb_sigma_and_intensity",
+     T_LINE,
+     "turbulence",
+     "length_scale_m",
+     "sigma_mps = 2.0",
+     0,
      {"[turbulence] sigma_mps: give sigma_mps or intensity, not both"}},
-    {"turb_bad_intensity", T_LINE, "turbulence", "intensity", "intensity = extreme", 0,
+    {"turb_bad_intensity",
+     T_LINE,
+     "turbulence",
+     "intensity",
+     "intensity = extreme",
+     0,
      {"'extreme' is not one of light|moderate|severe"}},
-    {"turb_seed_fraction", T_LINE, "turbulence", "seed", "seed = 1.5", 0, {"[turbulence] seed: 1.5 is not a whole number"}},
-    {"turb_kurtosis_gaussian", T_LINE, "turbulence", "patchy_kurtosis", "patchy_kurtosis = 3", 0,
+    {"turb_seed_fraction",
+     T_LINE,
+     "turbulence",
+     "seed",
+     "seed = 1.5",
+     0,
+     {"[turbulence] seed: 1.5 is not a whole number"}},
+    {"turb_kurtosis_gaussian",
+     T_LINE,
+     "turbulence",
+     "patchy_kurtosis",
+     "patchy_kurtosis = 3",
+     0,
      {"[turbulence] patchy_kurtosis: 3 is outside [3.01, 9]"}},
-    {"turb_patch_too_long", T_LINE, "turbulence", "patchy_kurtosis", "patch_length_m = 30000", 0,
+    {"turb_patch_too_long",
+     T_LINE,
+     "turbulence",
+     "patchy_kurtosis",
+     "patch_length_m = 30000",
+     0,
      {"[turbulence] patch_length_m: patch length 30000 m does not fit twice in the box length 40960 m"}},
     {"turb_threads", T_LINE, "turbulence", "threads", "threads = 0", 0, {"[turbulence] threads: 0 is outside [1, 16]"}},
     {"aug_input", T_LINE, "augmentation", "input", "input = uvw", 0, {"'uvw' is not one of w"}},
@@ -736,7 +907,8 @@ static void test_can_refusals(void **state)
 {
     (void)state;
     static const t_can_case CASES[] = {
-        {"bitrate", "bitrate = 500000", "loads the bus to 144.3 % worst case (119.4 % nominal) at 500000 bit/s; at most 80 %"},
+        {"bitrate", "bitrate = 500000",
+         "loads the bus to 144.3 % worst case (119.4 % nominal) at 500000 bit/s; at most 80 %"},
         {"node_ids", "node_ids = 1 2 3 4 5 3", "node 3 is given twice (legs 3 and 6)"},
         {"node_ids", "node_ids = 1 2 3 4 5 128", "128 is outside [1, 127]"},
         {"node_ids", "node_ids = 1 2 3 4 5", "expects 6 numbers"},
@@ -780,8 +952,9 @@ static void test_can_block_rules(void **state)
     char err[T_ERR_LEN], path[T_PATH_LEN];
     int rc = t_load_text(text, &c, err, sizeof err, path, sizeof path);
     assert_int_equal(rc, -1);
-    t_check_err(err, path, sync.line,
-                (const char *const[T_MAX_NEEDLES]){"[can] sync_period_us: ", "2570 us has no exact CiA 402 interpolation"});
+    t_check_err(
+        err, path, sync.line,
+        (const char *const[T_MAX_NEEDLES]){"[can] sync_period_us: ", "2570 us has no exact CiA 402 interpolation"});
     free(text);
     free(rate);
     const t_entry fe = t_find_entry(on, "can", "following_error_max_m", false);
@@ -833,20 +1006,13 @@ static void test_underflow_and_list_below_key(void **state)
 int main(void)
 {
     static const struct CMUnitTest fixed[] = {
-        cmocka_unit_test(test_shipped_loads),
-        cmocka_unit_test(test_minimal_defaults),
-        cmocka_unit_test(test_continuation_lines),
-        cmocka_unit_test(test_inline_comment),
-        cmocka_unit_test(test_duplicate_key),
-        cmocka_unit_test(test_line_too_long),
-        cmocka_unit_test(test_line_length_limit),
-        cmocka_unit_test(test_missing_file),
-        cmocka_unit_test(test_err_buffer),
-        cmocka_unit_test(test_underflow_and_list_below_key),
-        cmocka_unit_test(test_can_enabled_loads),
-        cmocka_unit_test(test_can_refusals),
-        cmocka_unit_test(test_can_block_rules),
-        cmocka_unit_test(test_platform_built),
+        cmocka_unit_test(test_shipped_loads),      cmocka_unit_test(test_minimal_defaults),
+        cmocka_unit_test(test_continuation_lines), cmocka_unit_test(test_inline_comment),
+        cmocka_unit_test(test_duplicate_key),      cmocka_unit_test(test_line_too_long),
+        cmocka_unit_test(test_line_length_limit),  cmocka_unit_test(test_missing_file),
+        cmocka_unit_test(test_err_buffer),         cmocka_unit_test(test_underflow_and_list_below_key),
+        cmocka_unit_test(test_can_enabled_loads),  cmocka_unit_test(test_can_refusals),
+        cmocka_unit_test(test_can_block_rules),    cmocka_unit_test(test_platform_built),
     };
     enum { N_FIXED = sizeof fixed / sizeof fixed[0] };
     struct CMUnitTest tests[N_FIXED + T_N_BAD];

@@ -27,19 +27,19 @@
 #include "flight/gc_flight.h"
 #include "util/gc_math.h"
 
-#define DATA_FILE "data/b747-cruise.ini"
-#define DEG (M_PI / 180.0)
-#define FT_M 0.3048
-#define LB_KG 0.45359237
+#define DATA_FILE    "data/b747-cruise.ini"
+#define DEG          (M_PI / 180.0)
+#define FT_M         0.3048
+#define LB_KG        0.45359237
 #define SLUGFT2_KGM2 1.35582 /* the brief's factor, rounded to 6 figures (exact 1.3558179483) */
-#define KT_MPS (1852.0 / 3600.0)
+#define KT_MPS       (1852.0 / 3600.0)
 
 /* The integrator settings recommended for the plugin's block 2 (and the host's block 1): see
  * test_tolerances_accuracy for why tighter buys nothing and costs sub-steps in severe turbulence. */
-#define REC_RTOL 1e-6
-#define REC_ATOL 1e-8
+#define REC_RTOL      1e-6
+#define REC_ATOL      1e-8
 #define REC_MAX_STEPS 50
-#define DT_S 0.002 /* the plugin's 500 Hz frame */
+#define DT_S          0.002 /* the plugin's 500 Hz frame */
 
 #include "gc_alloc.h" /* the heap-call counter (gc_flight_step must allocate nothing): defines malloc() and friends */
 
@@ -67,7 +67,10 @@ static gc_flight *flight_new_tol(double rtol, double atol, int max_steps)
     return f;
 }
 
-static gc_flight *flight_new(void) { return flight_new_tol(REC_RTOL, REC_ATOL, REC_MAX_STEPS); }
+static gc_flight *flight_new(void)
+{
+    return flight_new_tol(REC_RTOL, REC_ATOL, REC_MAX_STEPS);
+}
 
 static void assert_rel(double got, double want, double rel)
 {
@@ -255,10 +258,10 @@ static void test_trim(void **state)
     gc_flight_out o;
     gc_flight_outputs(f, &c, NULL, &o);
     print_message("trim: alpha %.4f deg, elevator %.4f deg, thrust %.1f N (T/W %.5f), residual %.2e "
-                  "(recomputed %.2e)\n", o.alpha_rad / DEG, c.de_rad / DEG, c.thrust_N, c.thrust_N / W_N, res, worst);
+                  "(recomputed %.2e)\n",
+                  o.alpha_rad / DEG, c.de_rad / DEG, c.thrust_N, c.thrust_N / W_N, res, worst);
     print_message("trim: theta %.4f deg, TAS %.4f m/s, u %.4f w %.4f m/s, f_pilot (%.4f %.4f %.4f) m/s^2\n",
-                  o.euler[1] / DEG, o.tas_mps, o.vel_B[0], o.vel_B[2], o.f_pilot_B[0], o.f_pilot_B[1],
-                  o.f_pilot_B[2]);
+                  o.euler[1] / DEG, o.tas_mps, o.vel_B[0], o.vel_B[2], o.f_pilot_B[0], o.f_pilot_B[1], o.f_pilot_B[2]);
     assert_true(res < 1e-6 && worst < 1e-6); /* the acceptance: residual accelerations below 1e-6 */
     assert_true(o.alpha_rad > 2.0 * DEG && o.alpha_rad < 4.0 * DEG);
     assert_true(fabs(c.de_rad) < 5.0 * DEG); /* Cm0 = 0: the elevator balances Cm_alpha alpha */
@@ -296,8 +299,8 @@ static void test_level_flight_60s(void **state)
         dV_max = fmax(dV_max, fabs(o.tas_mps - o0.tas_mps));
     }
     /* the trim is an equilibrium to ~4e-16 m/s^2, so the deviations are round-off (they may print as 0) */
-    print_message("60 s controls fixed from trim: |dh| <= %.3e m, |dV| <= %.3e m/s, north %.1f m, t %.6f s\n",
-                  dh_max, dV_max, o.pos_I[0], o.t_s);
+    print_message("60 s controls fixed from trim: |dh| <= %.3e m, |dV| <= %.3e m/s, north %.1f m, t %.6f s\n", dh_max,
+                  dV_max, o.pos_I[0], o.t_s);
     assert_true(fabs(o.t_s - 60.0) < 1e-9);
     assert_true(dh_max < 30.0 && dV_max < 0.514); /* the acceptance: 30 m, 1 kt */
     assert_true(fabs(o.pos_I[0] - 60.0 * o0.vel_I[0]) < 1.0);
@@ -717,8 +720,8 @@ static void test_longitudinal_modes(void **state)
     longitudinal_modes(f, 1, &md);
     print_message("short period: %.5f %+.5fi  wn %.4f rad/s, zeta %.4f (REFERENCE 1.26, 0.47)\n", md.sp[0], md.sp[1],
                   md.wn_sp, md.z_sp);
-    print_message("phugoid:      %.5f %+.5fi  wn %.5f rad/s (period %.1f s), zeta %.4f\n", md.ph[0], md.ph[1],
-                  md.wn_ph, 2.0 * M_PI / md.ph[1], md.z_ph);
+    print_message("phugoid:      %.5f %+.5fi  wn %.5f rad/s (period %.1f s), zeta %.4f\n", md.ph[0], md.ph[1], md.wn_ph,
+                  2.0 * M_PI / md.ph[1], md.z_ph);
     /* the acceptance: within 5 % of the REFERENCE's values derived from the same data */
     assert_true(fabs(md.wn_sp / 1.26 - 1.0) < 0.05);
     assert_true(fabs(md.z_sp / 0.47 - 1.0) < 0.05);
@@ -814,13 +817,14 @@ static void test_alphadot_implicit(void **state)
     const double uh = (V - a.tas_mps) / a.tas_mps;
     const double CLs = a.CL0 + a.CL_alpha * al + a.CL_u * uh + a.CL_de * c.de_rad;
     const double CL = CLs + a.CL_q * qa * k + a.CL_alphadot * ad * k, CD = a.CD0 + a.CD_k * CLs * CLs;
-    const double Cm = a.Cm0 + a.Cm_alpha * al + a.Cm_u * uh + a.Cm_de * c.de_rad + a.Cm_q * qa * k +
-                      a.Cm_alphadot * ad * k;
+    const double Cm =
+        a.Cm0 + a.Cm_alpha * al + a.Cm_u * uh + a.Cm_de * c.de_rad + a.Cm_q * qa * k + a.Cm_alphadot * ad * k;
     const double X = qS * (-CD * cos(al) + CL * sin(al)) + c.thrust_N, Z = qS * (-CD * sin(al) - CL * cos(al));
     const double udot = -q * w + X / a.mass_kg - g * sin(th), wdot = q * u + Z / a.mass_kg + g * cos(th);
     const double qdot = qS * a.cbar_m * Cm / a.Iyy_kgm2;
     print_message("off-trim: alphadot %.6f rad/s; udot %.9f / %.9f, wdot %.9f / %.9f, qdot %.9f / %.9f "
-                  "(module / written out)\n", ad, xd[0], udot, xd[2], wdot, xd[4], qdot);
+                  "(module / written out)\n",
+                  ad, xd[0], udot, xd[2], wdot, xd[4], qdot);
     assert_true(fabs(ad) > 1e-3); /* the alphadot terms matter at this state */
     /* round-off of sums of terms ~10 m/s^2 */
     assert_true(fabs(xd[0] - udot) < 1e-12 && fabs(xd[2] - wdot) < 1e-12 && fabs(xd[4] - qdot) < 1e-13);
@@ -942,11 +946,12 @@ static void test_gust_step(void **state)
     }
     assert_int_equal(nh, 31);
     print_message("gust step, 1 m/s updraft at t = 1 s, dt %.3f s: a_pilot_z (m/s^2; REFERENCE short-period TF "
-                  "in the last column)\n", DT_S);
+                  "in the last column)\n",
+                  DT_S);
     for (int i = 0; i < nh; i++) {
         const double t = 0.1 * i;
-        print_message("  t %.1f s  a_pilot_B[2] % .4f   TF % .4f\n", t, hist[i] - a0, t >= 1.0 ? sp_step_ref(t - 1.0)
-                                                                                             : 0.0);
+        print_message("  t %.1f s  a_pilot_B[2] % .4f   TF % .4f\n", t, hist[i] - a0,
+                      t >= 1.0 ? sp_step_ref(t - 1.0) : 0.0);
     }
     print_message("jump %.4f m/s^2 at the pilot (c.g. %.4f), peak %.4f, at 2.5 s %.4f (%.1f %% of peak)\n", jump,
                   jump_cg, peak, a_25, 100.0 * a_25 / peak);
@@ -1009,8 +1014,8 @@ static void test_determinism_and_reset(void **state)
     assert_memory_equal(o1, o3, N * sizeof *o1); /* after reset: bit for bit, t from 0 again */
     assert_true(o3[0].t_s == DT_S);
     gc_flight_stats(f1, &s2, &r2);
-    print_message("work: %ld steps, %ld rhs evaluations for %d frames (%.3f, %.3f per frame); counted over reset\n",
-                  s1, r1, N, (double)s1 / N, (double)r1 / N);
+    print_message("work: %ld steps, %ld rhs evaluations for %d frames (%.3f, %.3f per frame); counted over reset\n", s1,
+                  r1, N, (double)s1 / N, (double)r1 / N);
     assert_true(s1 >= N && r1 >= s1);
     assert_true(s2 == 2 * s1 && r2 == 2 * r1); /* the same work again; the counts run since create */
     free(o1);
@@ -1042,8 +1047,8 @@ static void test_block2_linearity(void **state)
         peak = fmax(peak, fabs(2.0 * r1[k]));
         dev = fmax(dev, fabs(r2[k] - 2.0 * r1[k]));
     }
-    print_message("linearity: peak response %.4f m/s^2 at 2 x 0.1 m/s, |r(2A) - 2 r(A)| <= %.2e (%.3f %%)\n", peak,
-                  dev, 100.0 * dev / peak);
+    print_message("linearity: peak response %.4f m/s^2 at 2 x 0.1 m/s, |r(2A) - 2 r(A)| <= %.2e (%.3f %%)\n", peak, dev,
+                  100.0 * dev / peak);
     assert_true(peak > 1e-3);
     assert_true(dev < 0.01 * peak); /* 2x amplitude -> 2x response within 1 % */
     free(r1);
@@ -1075,7 +1080,7 @@ static void test_step_allocates_nothing_and_cost(void **state)
     const gc_controls c = gc_flight_trim_controls(f);
     double *cost = malloc(N * sizeof *cost);
     assert_non_null(cost);
-    fly(f, 1.0, 100, NULL, NULL); /* warm up */
+    fly(f, 1.0, 100, NULL, NULL);                  /* warm up */
     const heap_calls control = counting_control(); /* the counter itself works (with or without ASan) */
     assert_int_equal(control.allocs, COUNTING_CONTROL_ALLOCS);
     assert_int_equal(control.frees, COUNTING_CONTROL_FREES);
@@ -1103,8 +1108,9 @@ static void test_step_allocates_nothing_and_cost(void **state)
     const long allocs = (long)counting_stop().allocs;
     qsort(cost, N, sizeof *cost, cmp_double);
     print_message("gc_flight_step (2 ms, 1 m/s gusts): median %.2f us, 99th percentile %.2f us, max %.2f us; "
-                  "%.2f internal steps and %.2f rhs evaluations per frame; %ld allocations\n", 1e6 * cost[N / 2],
-                  1e6 * cost[N * 99 / 100], 1e6 * cost[N - 1], (double)(s1 - s0) / N, (double)(r1 - r0) / N, allocs);
+                  "%.2f internal steps and %.2f rhs evaluations per frame; %ld allocations\n",
+                  1e6 * cost[N / 2], 1e6 * cost[N * 99 / 100], 1e6 * cost[N - 1], (double)(s1 - s0) / N,
+                  (double)(r1 - r0) / N, allocs);
     assert_int_equal(allocs, 0);
     /* The cost, deterministically: CVODE's work per frame (measured 1.00 step, 1.00 rhs evaluation; an
      * rtol of 1e-8 costs 5.7 steps, gc_plugin.c), bounded at 1.5 and 2; and in time, the median within
@@ -1168,7 +1174,7 @@ static void test_tolerances_accuracy(void **state)
                   "gust at 1 ms instead of 2 ms changes it by %.2e), gust step %.2e m/s^2 (%.1e of %.3f)\n",
                   REC_RTOL, REC_ATOL, dev, 100.0 * dev / peak, peak, dev_zoh, dev_s, dev_s / peak_s, peak_s);
     assert_true(dev < 2e-3 * peak && dev < dev_zoh); /* measured 0.08 %; below the sampling's own effect */
-    assert_true(dev_s < 1e-5 * peak_s);               /* measured ~1e-6 */
+    assert_true(dev_s < 1e-5 * peak_s);              /* measured ~1e-6 */
     free(a);
     free(b);
     free(b1);

@@ -57,7 +57,10 @@ static void box_fill(gc_turbbox *b, field_fn fn, const void *ctx)
 
 static double field_random(int c, int i, int j, int k, const void *ctx)
 {
-    (void)c; (void)i; (void)j; (void)k;
+    (void)c;
+    (void)i;
+    (void)j;
+    (void)k;
     return 2.0 * test_uniform((uint64_t *)ctx) - 1.0;
 }
 
@@ -235,8 +238,14 @@ static double quad_u(double s0, double s1, double s2)
 {
     return s0 * s0 - 3 * s0 * s1 + 2 * s2 * s2 + s0 * s1 * s2 - 4 * s1 + 7;
 }
-static double quad_v(double s0, double s1, double s2) { return 0.5 * s1 * s1 * s2 - s0 * s2 * s2 + s2; }
-static double quad_w(double s0, double s1, double s2) { return s0 * s0 * s1 * s1 * s2 * s2 / 64.0 - s0; }
+static double quad_v(double s0, double s1, double s2)
+{
+    return 0.5 * s1 * s1 * s2 - s0 * s2 * s2 + s2;
+}
+static double quad_w(double s0, double s1, double s2)
+{
+    return s0 * s0 * s1 * s1 * s2 * s2 / 64.0 - s0;
+}
 
 static double field_quad(int c, int i, int j, int k, const void *ctx)
 {
@@ -247,7 +256,9 @@ static double field_quad(int c, int i, int j, int k, const void *ctx)
 
 static double field_cubic(int c, int i, int j, int k, const void *ctx)
 {
-    (void)c; (void)j; (void)k;
+    (void)c;
+    (void)j;
+    (void)k;
     const int *n = ctx;
     const double s0 = i - n[0] / 2;
     return s0 * s0 * s0 / 8.0;
@@ -354,7 +365,8 @@ static void test_interp_continuity(void **state)
             worst_node = fmax(worst_node, fabs(sample_c(&b, x, c) - gc_turbbox_at(&b, c, i, j, k)));
     }
     print_message("continuity at grid planes: value jump %.1e, slope jump %.1e 1/s, curvature jump up to "
-                  "%.3f 1/(m s) (C1, not C2); node error %.1e\n", worst_c0, worst_c1, max_c2_jump, worst_node);
+                  "%.3f 1/(m s) (C1, not C2); node error %.1e\n",
+                  worst_c0, worst_c1, max_c2_jump, worst_node);
     assert_true(worst_c0 < 1e-7);
     assert_true(worst_c1 < 1e-6);
     assert_true(max_c2_jump > 1e-3); /* the one-sided differences do see the cell boundaries */
@@ -458,7 +470,7 @@ static void test_interp_spectral_loss(void **state)
     (void)state;
     const int n0 = 1024;
     const double d = 5.0, len = n0 * d;
-    const double v_mps = 400 * 0.514444, dt_s = 1.0 / 500; /* 400 kt at 500 Hz: 0.4116 m steps */
+    const double v_mps = 400 * 0.514444, dt_s = 1.0 / 500;             /* 400 kt at 500 Hz: 0.4116 m steps */
     const int modes[] = {8, 24, 41, 81, 163, 244, 326, 407, 463, 512}; /* k = 2 pi m / 5120 m */
     const int n_modes = (int)(sizeof modes / sizeof modes[0]);
     gc_turbbox b;
@@ -509,7 +521,9 @@ static void test_interp_spectral_loss(void **state)
 
 static double field_along_x(int c, int i, int j, int k, const void *ctx)
 {
-    (void)j; (void)k; (void)ctx;
+    (void)j;
+    (void)k;
+    (void)ctx;
     const double ph = 2 * M_PI * i / 64.0;
     return c == 0 ? cos(ph) : (c == 1 ? 0.5 * sin(ph) : 0.25 * cos(2 * ph));
 }
@@ -553,7 +567,8 @@ static void test_entry_frame_track_east(void **state)
     /* k d = 0.098 (and 0.196 for w): Catmull-Rom's pointwise error there is below 1e-3 of the
      * amplitude; a wrong frame would give errors of order 1. */
     print_message("entry on track 090: worst error along the path %.1e (interpolation), across %.1e, "
-                  "yawed %.1e\n", worst, worst_side, worst_yaw);
+                  "yawed %.1e\n",
+                  worst, worst_side, worst_yaw);
     assert_true(worst < 1e-3);
     assert_true(worst_side < 1e-12);
     assert_true(worst_yaw < 1e-12);
@@ -692,8 +707,9 @@ static void test_gusts_no_alloc_and_timing(void **state)
     const long allocs = (long)counting_stop().allocs;
     qsort(batch_ns, BATCHES, sizeof batch_ns[0], cmp_double);
     print_message("gc_flythrough_gusts: %ld allocations in %d calls; %.0f ns per call (median of %d batches of "
-                  "%d; 4 probes, patchy on; min %.0f, max %.0f)\n", allocs, BATCHES * PER_BATCH,
-                  batch_ns[BATCHES / 2], BATCHES, PER_BATCH, batch_ns[0], batch_ns[BATCHES - 1]);
+                  "%d; 4 probes, patchy on; min %.0f, max %.0f)\n",
+                  allocs, BATCHES * PER_BATCH, batch_ns[BATCHES / 2], BATCHES, PER_BATCH, batch_ns[0],
+                  batch_ns[BATCHES - 1]);
     assert_int_equal(allocs, 0);
 #if defined(__OPTIMIZE__) && !defined(__SANITIZE_ADDRESS__)
     assert_true(batch_ns[BATCHES / 2] < 5000.0); /* target < 1 us; 5x margin for a loaded machine */
@@ -705,18 +721,12 @@ static void test_gusts_no_alloc_and_timing(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_sign_convention_level_north),
-        cmocka_unit_test(test_sign_convention_heading_east),
-        cmocka_unit_test(test_sign_convention_bank),
-        cmocka_unit_test(test_sign_convention_any_attitude),
-        cmocka_unit_test(test_interp_exact_for_quadratics),
-        cmocka_unit_test(test_interp_continuity),
-        cmocka_unit_test(test_interp_periodic_wrap),
-        cmocka_unit_test(test_interp_spectral_loss),
-        cmocka_unit_test(test_entry_frame_track_east),
-        cmocka_unit_test(test_entry_slow_and_reset),
-        cmocka_unit_test(test_patchy_scales_gusts),
-        cmocka_unit_test(test_gusts_no_alloc_and_timing),
+        cmocka_unit_test(test_sign_convention_level_north), cmocka_unit_test(test_sign_convention_heading_east),
+        cmocka_unit_test(test_sign_convention_bank),        cmocka_unit_test(test_sign_convention_any_attitude),
+        cmocka_unit_test(test_interp_exact_for_quadratics), cmocka_unit_test(test_interp_continuity),
+        cmocka_unit_test(test_interp_periodic_wrap),        cmocka_unit_test(test_interp_spectral_loss),
+        cmocka_unit_test(test_entry_frame_track_east),      cmocka_unit_test(test_entry_slow_and_reset),
+        cmocka_unit_test(test_patchy_scales_gusts),         cmocka_unit_test(test_gusts_no_alloc_and_timing),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

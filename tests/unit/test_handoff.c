@@ -84,8 +84,8 @@ static void test_two_threads(void **state)
         }
     }
     pthread_join(t, NULL);
-    print_message("%llu values taken of %llu put, last %llu\n", (unsigned long long)takes,
-                  (unsigned long long)s.n, (unsigned long long)last);
+    print_message("%llu values taken of %llu put, last %llu\n", (unsigned long long)takes, (unsigned long long)s.n,
+                  (unsigned long long)last);
     assert_int_equal(torn, 0);
     assert_int_equal(backwards, 0);
     assert_int_equal(last, s.n);

@@ -20,16 +20,15 @@
 #include "motion/gc_hexapod.h"
 #include "gc_testutil.h"
 
-#define T_PI 3.14159265358979323846
+#define T_PI      3.14159265358979323846
 #define T_DEG_RAD (T_PI / 180.0) /* rad per deg */
 
-#define T_BASE_RADIUS_M 1.455
-#define T_TOP_RADIUS_M 0.710
+#define T_BASE_RADIUS_M    1.455
+#define T_TOP_RADIUS_M     0.710
 #define T_NEUTRAL_HEIGHT_M 1.83
-#define T_BASE_HALF_DEG 10.0 /* base joint angle offset from its pair centre, deg */
-#define T_TOP_OFFSET_DEG 50.0 /* top joint angle offset from the base pair centre, deg */
-#define T_LEG_SPAN_DEG (T_TOP_OFFSET_DEG - T_BASE_HALF_DEG) /* plan-view angle between b_i and t_i, deg */
-
+#define T_BASE_HALF_DEG    10.0 /* base joint angle offset from its pair centre, deg */
+#define T_TOP_OFFSET_DEG   50.0 /* top joint angle offset from the base pair centre, deg */
+#define T_LEG_SPAN_DEG     (T_TOP_OFFSET_DEG - T_BASE_HALF_DEG) /* plan-view angle between b_i and t_i, deg */
 
 /* --- deterministic PRNG (splitmix64) --- */
 
@@ -110,7 +109,7 @@ static void test_ik_neutral_closed_form(void **state)
 {
     (void)state;
     gc_hexapod h;
-    const gc_pose neutral = { { 0, 0, 0 }, { 0, 0, 0 } };
+    const gc_pose neutral = {{0, 0, 0}, {0, 0, 0}};
     double leg_m[GC_LEGS];
     t_large_hexapod(&h);
     gc_hexapod_ik(&h, &neutral, leg_m);
@@ -126,12 +125,12 @@ static void test_ik_pure_heave(void **state)
 {
     (void)state;
     gc_hexapod h;
-    const double dz_m[] = { -0.30, -0.05, 0.10, 0.25 };
+    const double dz_m[] = {-0.30, -0.05, 0.10, 0.25};
     double leg_m[GC_LEGS];
     t_large_hexapod(&h);
     const double d_m = t_plan_span_m();
     for (size_t c = 0; c < sizeof dz_m / sizeof dz_m[0]; c++) {
-        const gc_pose p = { { 0, 0, -dz_m[c] }, { 0, 0, 0 } };
+        const gc_pose p = {{0, 0, -dz_m[c]}, {0, 0, 0}};
         const double z_m = T_NEUTRAL_HEIGHT_M + dz_m[c];
         gc_hexapod_ik(&h, &p, leg_m);
         for (int i = 0; i < GC_LEGS; i++)
@@ -146,12 +145,12 @@ static void test_ik_pure_yaw_closed_form(void **state)
 {
     (void)state;
     gc_hexapod h;
-    const double psi_rad[] = { -0.35, -0.1, 0.05, 0.3 };
+    const double psi_rad[] = {-0.35, -0.1, 0.05, 0.3};
     double leg_m[GC_LEGS];
     t_large_hexapod(&h);
     const double rb = T_BASE_RADIUS_M, rt = T_TOP_RADIUS_M, z_m = T_NEUTRAL_HEIGHT_M;
     for (size_t c = 0; c < sizeof psi_rad / sizeof psi_rad[0]; c++) {
-        const gc_pose p = { { 0, 0, 0 }, { 0, 0, psi_rad[c] } };
+        const gc_pose p = {{0, 0, 0}, {0, 0, psi_rad[c]}};
         gc_hexapod_ik(&h, &p, leg_m);
         for (int i = 0; i < GC_LEGS; i++) {
             const double span_rad = T_LEG_SPAN_DEG * T_DEG_RAD + (i % 2 ? psi_rad[c] : -psi_rad[c]);
@@ -187,9 +186,9 @@ static void test_ik_rotated_vs_definition(void **state)
         gc_pose p;
         t_random_pose(&seed, &p);
         const double f = p.euler_rad[0], t = p.euler_rad[1], y = p.euler_rad[2];
-        const double Rx[3][3] = { { 1, 0, 0 }, { 0, cos(f), -sin(f) }, { 0, sin(f), cos(f) } };
-        const double Ry[3][3] = { { cos(t), 0, sin(t) }, { 0, 1, 0 }, { -sin(t), 0, cos(t) } };
-        const double Rz[3][3] = { { cos(y), -sin(y), 0 }, { sin(y), cos(y), 0 }, { 0, 0, 1 } };
+        const double Rx[3][3] = {{1, 0, 0}, {0, cos(f), -sin(f)}, {0, sin(f), cos(f)}};
+        const double Ry[3][3] = {{cos(t), 0, sin(t)}, {0, 1, 0}, {-sin(t), 0, cos(t)}};
+        const double Rz[3][3] = {{cos(y), -sin(y), 0}, {sin(y), cos(y), 0}, {0, 0, 1}};
         double Ryx[3][3], R[3][3];
         t_mat_mul(Ry, Rx, Ryx);
         t_mat_mul(Rz, Ryx, R);
@@ -197,8 +196,8 @@ static void test_ik_rotated_vs_definition(void **state)
         for (int i = 0; i < GC_LEGS; i++) {
             double v[3];
             for (int k = 0; k < 3; k++)
-                v[k] = (k == 2 ? -T_NEUTRAL_HEIGHT_M : 0.0) + p.pos_m[k] +
-                       R[k][0] * top_m[i][0] + R[k][1] * top_m[i][1] + R[k][2] * top_m[i][2] - base_m[i][k];
+                v[k] = (k == 2 ? -T_NEUTRAL_HEIGHT_M : 0.0) + p.pos_m[k] + R[k][0] * top_m[i][0] +
+                       R[k][1] * top_m[i][1] + R[k][2] * top_m[i][2] - base_m[i][k];
             const double expect_m = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
             ASSERT_NEAR(leg_m[i], expect_m, 1e-12);
             worst_m = fmax(worst_m, fabs(leg_m[i] - expect_m));
@@ -271,7 +270,8 @@ static void test_jacobian_vs_finite_differences(void **state)
     assert_int_equal(gc_hexapod_init(&h, base_m, top_m, T_NEUTRAL_HEIGHT_M, err, sizeof err), 0);
     const double bent_err = t_check_jacobian(&h, 0xC0FFEEull);
     print_message("# jacobian vs central differences (100 poses each): max |error| %.3g planar, "
-                  "%.3g non-planar\n", planar_err, bent_err);
+                  "%.3g non-planar\n",
+                  planar_err, bent_err);
 }
 
 /* The leg_m output is optional. */
@@ -279,7 +279,7 @@ static void test_jacobian_null_legs(void **state)
 {
     (void)state;
     gc_hexapod h;
-    const gc_pose p = { { 0.1, -0.05, 0.02 }, { 0.1, -0.2, 0.3 } };
+    const gc_pose p = {{0.1, -0.05, 0.02}, {0.1, -0.2, 0.3}};
     double J1[GC_LEGS][6], J2[GC_LEGS][6], leg_m[GC_LEGS];
     t_large_hexapod(&h);
     gc_hexapod_jacobian(&h, &p, J1, NULL);
@@ -301,7 +301,7 @@ static void test_fk_round_trip(void **state)
     int max_iter_used = 0;
     t_large_hexapod(&h);
     for (int c = 0; c < 10000; c++) {
-        gc_pose truth, p = { { 0, 0, 0 }, { 0, 0, 0 } };
+        gc_pose truth, p = {{0, 0, 0}, {0, 0, 0}};
         double leg_m[GC_LEGS], back_m[GC_LEGS];
         t_random_pose(&seed, &truth);
         gc_hexapod_ik(&h, &truth, leg_m);
@@ -317,8 +317,8 @@ static void test_fk_round_trip(void **state)
             max_leg_m = fmax(max_leg_m, fabs(back_m[i] - leg_m[i]));
     }
     print_message("# fk round trip (10000 poses): max pos err %.3g m, max angle err %.3g rad, "
-                  "max leg err %.3g m, max iterations %d\n", max_pos_m, max_ang_rad, max_leg_m,
-                  max_iter_used);
+                  "max leg err %.3g m, max iterations %d\n",
+                  max_pos_m, max_ang_rad, max_leg_m, max_iter_used);
     ASSERT_NEAR(max_pos_m, 0.0, 1e-9);
     ASSERT_NEAR(max_ang_rad, 0.0, 1e-9);
     ASSERT_NEAR(max_leg_m, 0.0, 1e-9);
@@ -356,8 +356,8 @@ static void test_fk_warm_start(void **state)
         max_iter_used = it > max_iter_used ? it : max_iter_used;
         max_err = fmax(max_err, fmax(t_pose_err(&p, &truth, 0), t_pose_err(&p, &truth, 1)));
     }
-    print_message("# fk warm start (2000 steps of 2 ms): max iterations %d, max pose err %.3g\n",
-                  max_iter_used, max_err);
+    print_message("# fk warm start (2000 steps of 2 ms): max iterations %d, max pose err %.3g\n", max_iter_used,
+                  max_err);
     ASSERT_NEAR(max_err, 0.0, 1e-9);
 }
 
@@ -366,7 +366,7 @@ static void test_fk_exact_guess(void **state)
 {
     (void)state;
     gc_hexapod h;
-    const gc_pose truth = { { 0.05, 0.1, -0.1 }, { 0.1, 0.05, -0.2 } };
+    const gc_pose truth = {{0.05, 0.1, -0.1}, {0.1, 0.05, -0.2}};
     gc_pose p = truth;
     double leg_m[GC_LEGS];
     t_large_hexapod(&h);
@@ -388,8 +388,8 @@ static void test_fk_rejects_bad_input(void **state)
 {
     (void)state;
     gc_hexapod h;
-    const gc_pose guess = { { 0.01, 0.02, 0.03 }, { 0.01, 0.02, 0.03 } };
-    const double bad_m[] = { NAN, INFINITY, -INFINITY, -2.0, 0.0 };
+    const gc_pose guess = {{0.01, 0.02, 0.03}, {0.01, 0.02, 0.03}};
+    const double bad_m[] = {NAN, INFINITY, -INFINITY, -2.0, 0.0};
     double leg_m[GC_LEGS];
     t_large_hexapod(&h);
     for (size_t c = 0; c < sizeof bad_m / sizeof bad_m[0]; c++) {
@@ -416,13 +416,13 @@ static void test_fk_unreachable(void **state)
 {
     (void)state;
     gc_hexapod h;
-    const double alt_m[GC_LEGS] = { 1.0, 10.0, 1.0, 10.0, 1.0, 10.0 };
-    const double far_m[GC_LEGS] = { 10.0, 10.0, 10.0, 10.0, 10.0, 10.0 };
+    const double alt_m[GC_LEGS] = {1.0, 10.0, 1.0, 10.0, 1.0, 10.0};
+    const double far_m[GC_LEGS] = {10.0, 10.0, 10.0, 10.0, 10.0, 10.0};
     t_large_hexapod(&h);
-    gc_pose p = { { 0, 0, 0 }, { 0, 0, 0 } };
+    gc_pose p = {{0, 0, 0}, {0, 0, 0}};
     assert_int_equal(gc_hexapod_fk(&h, alt_m, &p, 50, 1e-12), -1);
     assert_true(t_pose_is_finite(&p));
-    gc_pose q = { { 0, 0, 0 }, { 0, 0, 0 } };
+    gc_pose q = {{0, 0, 0}, {0, 0, 0}};
     assert_int_equal(gc_hexapod_fk(&h, far_m, &q, 2, 1e-12), -1);
     assert_true(t_pose_is_finite(&q));
 }
@@ -443,8 +443,8 @@ static void test_init_accepts_large_hexapod(void **state)
 }
 
 /* Expects init to fail with a message containing want (and leave *h untouched). */
-static void t_expect_reject(const double base_m[GC_LEGS][3], const double top_m[GC_LEGS][3],
-                            double height_m, const char *want)
+static void t_expect_reject(const double base_m[GC_LEGS][3], const double top_m[GC_LEGS][3], double height_m,
+                            const char *want)
 {
     gc_hexapod h, before;
     char err[256] = "";

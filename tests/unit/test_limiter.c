@@ -116,7 +116,8 @@ static void test_random_targets_respect_limits(void **state)
         limited_steps += step(&l, &t, Ld, L) != 0u;
     }
     print_message("random targets: %d of 300000 steps limited; legs [%.7f, %.7f] m, |v| <= %.7f m/s, "
-                  "|a| <= %.6f m/s^2\n", limited_steps, t.lo, t.hi, t.worst_v, t.worst_a);
+                  "|a| <= %.6f m/s^2\n",
+                  limited_steps, t.lo, t.hi, t.worst_v, t.worst_a);
     assert_within_limits(&t);
     /* the test exercised both the limits and free tracking */
     assert_true(limited_steps > 30000 && limited_steps < 270000);
@@ -176,7 +177,7 @@ static void test_saturating_leg_does_not_scale_others(void **state)
     for (int k = 1; k < 5000; k++) {
         for (int i = 1; i < GC_LEGS; i++) /* at rest at the start, <= 0.15 m/s, <= 0.3 m/s^2 */
             Ld[i] = MID_M + 0.015 * (1.0 - cos(2.0 * k * DT_S)) * i; /* up to +0.15 m: inside */
-        Ld[0] = MID_M - 0.5 * (1.0 - cos(2.0 * k * DT_S)); /* 1 m down: past the stop, 1 m/s: above v_max */
+        Ld[0] = MID_M - 0.5 * (1.0 - cos(2.0 * k * DT_S));           /* 1 m down: past the stop, 1 m/s: above v_max */
         const unsigned lim = step(&l, &t, Ld, L);
         assert_true((lim & ~1u) == 0u);
         for (int i = 1; i < GC_LEGS; i++)
@@ -256,8 +257,8 @@ static void test_hold_leg(void **state)
     assert_true(L[1] >= LIM.leg_min_m && L[1] < LIM.leg_min_m + 2e-6);
     /* leg 4 released: from rest at 1.80 towards 1.9305 m, the first step at most a_max dt^2 */
     assert_true(L[4] > 1.80 && L[4] - 1.80 <= LIM.accel_max_mps2 * DT_S * DT_S * (1 + 1e-9));
-    gc_limiter_hold(&l, 7, 1.8);   /* out of range: ignored */
-    gc_limiter_hold(&l, 0, NAN);   /* not finite: ignored */
+    gc_limiter_hold(&l, 7, 1.8); /* out of range: ignored */
+    gc_limiter_hold(&l, 0, NAN); /* not finite: ignored */
     gc_limiter_step(&l, Ld, L);
     assert_true(L[0] == MID_M);
 }

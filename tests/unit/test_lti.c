@@ -21,7 +21,7 @@
 #include "gc_testutil.h"
 
 #define RATE_HZ 500.0
-#define DT_S (1.0 / RATE_HZ)
+#define DT_S    (1.0 / RATE_HZ)
 
 /* Measures outputs 0..2 of f at w, into H[3]. f is reset first. */
 static void measure(gc_lti *f, double w_radps, double dt_s, double complex H[3])
@@ -49,8 +49,10 @@ static void check_close(double complex meas, double complex expect, double gain_
                         const char *what, double w, double *worst_gain, double *worst_phase)
 {
     const double ge = gain_error(meas, expect), pe = phase_error_deg(meas, expect);
-    if (ge > *worst_gain) *worst_gain = ge;
-    if (pe > *worst_phase) *worst_phase = pe;
+    if (ge > *worst_gain)
+        *worst_gain = ge;
+    if (pe > *worst_phase)
+        *worst_phase = pe;
     if (ge > gain_tol || pe > phase_tol_deg) {
         print_error("%s at %.3f rad/s: gain %.6g (expect %.6g, err %.2e), phase %.4f deg (expect %.4f)\n", what, w,
                     cabs(meas), cabs(expect), ge, carg(meas) * 180 / M_PI, carg(expect) * 180 / M_PI);
@@ -172,10 +174,8 @@ static void test_rejects_bad_parameters(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_order2_frequency_response),
-        cmocka_unit_test(test_order3_frequency_response),
-        cmocka_unit_test(test_corner_prewarped),
-        cmocka_unit_test(test_step_closed_forms),
+        cmocka_unit_test(test_order2_frequency_response), cmocka_unit_test(test_order3_frequency_response),
+        cmocka_unit_test(test_corner_prewarped),          cmocka_unit_test(test_step_closed_forms),
         cmocka_unit_test(test_rejects_bad_parameters),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -266,8 +266,8 @@ static void spectrum_kept(spec_work *s, double kurtosis, int seeds)
     for (int b = 0; b < SPEC_BANDS; b++) {
         const double ratio = Pw[b] / Pz[b], mean = r1[b] / seeds;
         const double scatter = sqrt(fmax(r2[b] / seeds - mean * mean, 0.0) / seeds);
-        print_message("  %.0e..%.0e rad/m: %.4f (ensemble scatter %.4f)\n", BAND_EDGES[b], BAND_EDGES[b + 1],
-                      ratio, scatter);
+        print_message("  %.0e..%.0e rad/m: %.4f (ensemble scatter %.4f)\n", BAND_EDGES[b], BAND_EDGES[b + 1], ratio,
+                      scatter);
         assert_true(fabs(ratio - 1.0) < 0.05);
         assert_true(scatter < 0.025); /* the design assumption behind the 5 % */
     }
@@ -389,14 +389,10 @@ static void test_rejects_bad_parameters(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_mean_square_is_one),
-        cmocka_unit_test(test_deterministic_per_seed),
-        cmocka_unit_test(test_kurtosis_weights),
-        cmocka_unit_test(test_kurtosis_long_box),
-        cmocka_unit_test(test_spectrum_kept),
-        cmocka_unit_test(test_at_interpolation),
-        cmocka_unit_test(test_disabled),
-        cmocka_unit_test(test_rejects_bad_parameters),
+        cmocka_unit_test(test_mean_square_is_one), cmocka_unit_test(test_deterministic_per_seed),
+        cmocka_unit_test(test_kurtosis_weights),   cmocka_unit_test(test_kurtosis_long_box),
+        cmocka_unit_test(test_spectrum_kept),      cmocka_unit_test(test_at_interpolation),
+        cmocka_unit_test(test_disabled),           cmocka_unit_test(test_rejects_bad_parameters),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -25,7 +25,7 @@
 #include "gc_testutil.h"
 #include "gustcue/gustcue.h"
 
-#define G GUSTCUE_G_MPS2
+#define G    GUSTCUE_G_MPS2
 #define DT_S (1.0 / 500.0)
 
 /* ---- fixtures ------------------------------------------------------------------------------- */
@@ -279,7 +279,12 @@ static void test_primary_channel_independent_of_augmentation(void **state)
         s2_rms += S2_gust[k] * S2_gust[k];
     }
     assert_true(sqrt(s2_rms / N) > 1e-3); /* and the gust did move S_I2 */
-    free(S1_on); free(S2_on); free(S1_off); free(S2_off); free(S1_gust); free(S2_gust);
+    free(S1_on);
+    free(S2_on);
+    free(S1_off);
+    free(S2_off);
+    free(S1_gust);
+    free(S2_gust);
 }
 
 /* ---- time: sub-steps ------------------------------------------------------------------------- */
@@ -748,12 +753,18 @@ static void fuzz_observer(void *user, const gustcue_frame_out *o)
 static double hostile_value(uint64_t *rng, double scale)
 {
     const double u = test_uniform(rng);
-    if (u < 0.002) return NAN;
-    if (u < 0.004) return INFINITY;
-    if (u < 0.006) return -INFINITY;
-    if (u < 0.008) return 1e12;
-    if (u < 0.010) return -1e12;
-    if (u < 0.050) return 20.0 * scale * (test_uniform(rng) - 0.5); /* large, often out of bounds */
+    if (u < 0.002)
+        return NAN;
+    if (u < 0.004)
+        return INFINITY;
+    if (u < 0.006)
+        return -INFINITY;
+    if (u < 0.008)
+        return 1e12;
+    if (u < 0.010)
+        return -1e12;
+    if (u < 0.050)
+        return 20.0 * scale * (test_uniform(rng) - 0.5); /* large, often out of bounds */
     return scale * (test_uniform(rng) - 0.5);
 }
 
@@ -765,8 +776,8 @@ static void run_hostile_frames(const char *conf_path, long n_frames)
     gc_conf conf;
     char err[256];
     assert_int_equal(gc_conf_load(&conf, "plugin.conf", err, sizeof err), 0);
-    assert_int_equal(gc_hexapod_init(&c.hex, conf.base_joints_m, conf.top_joints_m, conf.neutral_height_m, err,
-                                     sizeof err), 0);
+    assert_int_equal(
+        gc_hexapod_init(&c.hex, conf.base_joints_m, conf.top_joints_m, conf.neutral_height_m, err, sizeof err), 0);
     c.lim = conf.legs;
     gustcue_plugin *p = create_internal(conf_path);
     c.step_s = gc_plugin_step_s(p);
@@ -803,8 +814,12 @@ static void run_hostile_frames(const char *conf_path, long n_frames)
             for (int i = 2; i < 11; i++)
                 fields[i] = -fields[i]; /* sign flips */
         const double ud = hostile ? test_uniform(&rng) : 0.0;
-        x.dt_s = ud < 0.90 ? DT_S : ud < 0.93 ? 0.0 : ud < 0.95 ? -DT_S : ud < 0.96 ? hostile_value(&rng, 1.0)
-               : ud < 0.97 ? 1e6 : 0.05 * test_uniform(&rng);
+        x.dt_s = ud < 0.90   ? DT_S
+                 : ud < 0.93 ? 0.0
+                 : ud < 0.95 ? -DT_S
+                 : ud < 0.96 ? hostile_value(&rng, 1.0)
+                 : ud < 0.97 ? 1e6
+                             : 0.05 * test_uniform(&rng);
         if (hostile && test_uniform(&rng) < 0.001)
             x.flags = (uint32_t)(test_uniform(&rng) * 8.0);
         rejected += gc_plugin_frame(p, &x, &out) == GUSTCUE_ERR_INPUT;

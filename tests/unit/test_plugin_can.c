@@ -24,14 +24,14 @@
 #include "core/gc_plugin.h"
 #include "gustcue/gustcue.h"
 
-#define STEP_S 0.002
-#define CPM 1e6          /* counts per metre (plugin.conf) */
-#define OFFSET_M 0.5     /* position_offset_m set here */
-#define PARK_M 1.75      /* plugin.conf park_leg_m */
-#define RAMP_MPS 0.1     /* plugin.conf ramp_speed_mps */
-#define LMIN_M 1.727
-#define LMAX_M 2.134
-#define VMAX_MPS 0.6
+#define STEP_S    0.002
+#define CPM       1e6  /* counts per metre (plugin.conf) */
+#define OFFSET_M  0.5  /* position_offset_m set here */
+#define PARK_M    1.75 /* plugin.conf park_leg_m */
+#define RAMP_MPS  0.1  /* plugin.conf ramp_speed_mps */
+#define LMIN_M    1.727
+#define LMAX_M    2.134
+#define VMAX_MPS  0.6
 #define AMAX_MPS2 8.0
 
 static const uint8_t IDS[6] = {3, 4, 5, 6, 7, 9}; /* not 1..6: catches index / id mix-ups */
@@ -45,7 +45,7 @@ typedef struct fx {
     double t_s;
     /* leg checks over every motion step */
     double prev_leg[6], prev_v[6];
-    int n_cmd[6];             /* consecutive commanded steps of each leg */
+    int n_cmd[6]; /* consecutive commanded steps of each leg */
     double max_v, max_a, min_leg, max_leg;
 } fx;
 
@@ -90,7 +90,10 @@ static void write_conf(fx *f, const char *first, ...)
     fclose(out);
 }
 
-static int32_t counts(double leg_m) { return (int32_t)lround((leg_m - OFFSET_M) * CPM); }
+static int32_t counts(double leg_m)
+{
+    return (int32_t)lround((leg_m - OFFSET_M) * CPM);
+}
 
 /* Leg checks on every motion step. A leg whose drive is not in Operation enabled, or is stuck (a
  * following error), is not commanded: its leg_m is where the drive is (measured), so speeds are checked
@@ -312,21 +315,32 @@ typedef enum fault_kind { F_HEARTBEAT, F_EMCY, F_FAULT_BIT, F_BUSOFF, F_FOLLOWIN
 
 typedef struct fault_case {
     fault_kind kind;
-    int drive;               /* -1: all */
-    uint32_t cause;          /* GUSTCUE_FAULT_* expected */
+    int drive;      /* -1: all */
+    uint32_t cause; /* GUSTCUE_FAULT_* expected */
     uint32_t end_state;
-    double max_detect_s;     /* from the injection to PARKING */
+    double max_detect_s; /* from the injection to PARKING */
 } fault_case;
 
 static void inject(fx *f, const fault_case *fc)
 {
     switch (fc->kind) {
-    case F_HEARTBEAT: gc_fakedrives_stop_heartbeat(&f->fd, fc->drive); break;
-    case F_EMCY: gc_fakedrives_emcy(&f->fd, fc->drive, 0x2310); break;
-    case F_FAULT_BIT: gc_fakedrives_fault(&f->fd, fc->drive, 0x7121); break;
-    case F_BUSOFF: gc_fakedrives_busoff(&f->fd); break;
-    case F_FOLLOWING: gc_fakedrives_stuck(&f->fd, fc->drive, 1); break;
-    case F_WATCHDOG: break;
+    case F_HEARTBEAT:
+        gc_fakedrives_stop_heartbeat(&f->fd, fc->drive);
+        break;
+    case F_EMCY:
+        gc_fakedrives_emcy(&f->fd, fc->drive, 0x2310);
+        break;
+    case F_FAULT_BIT:
+        gc_fakedrives_fault(&f->fd, fc->drive, 0x7121);
+        break;
+    case F_BUSOFF:
+        gc_fakedrives_busoff(&f->fd);
+        break;
+    case F_FOLLOWING:
+        gc_fakedrives_stuck(&f->fd, fc->drive, 1);
+        break;
+    case F_WATCHDOG:
+        break;
     }
 }
 
@@ -480,8 +494,8 @@ static void test_recovery_after_drive_fault(void **state)
         for (int k = 0; k < 400; k++) {
             frame(f, STEP_S, 0.0, 0u);
             if (k % 20 == 0)
-                fprintf(stderr, "k %d st %u f 0x%x legs %.6f %.6f %.6f\n", k, f->out.state, f->out.faults, f->out.leg_m[0],
-                        f->out.leg_m[3], f->out.leg_m[5]);
+                fprintf(stderr, "k %d st %u f 0x%x legs %.6f %.6f %.6f\n", k, f->out.state, f->out.faults,
+                        f->out.leg_m[0], f->out.leg_m[3], f->out.leg_m[5]);
         }
     const double t_again = run_until(f, GUSTCUE_STATE_FAULT, 1.0, 0.0);
     if (!(t_again > 0.45 && t_again < 0.6))
@@ -519,7 +533,7 @@ static void test_recovery_after_heartbeat_loss_restarts_the_bus(void **state)
     const uint64_t nmt_before = f->fd.nmt_frames, start_before = f->fd.nmt_start_frames;
     frame(f, STEP_S, 0.0, GUSTCUE_IN_RESET);
     assert_true(run_until(f, GUSTCUE_STATE_ACTIVE, 5.0, 0.0) > 0);
-    assert_true(f->fd.nmt_frames >= nmt_before + 2);        /* reset communication, start */
+    assert_true(f->fd.nmt_frames >= nmt_before + 2); /* reset communication, start */
     assert_int_equal(f->fd.nmt_start_frames, start_before + 1);
     assert_legs_in_limits(f);
 }
@@ -630,7 +644,10 @@ static uint64_t rng_next(uint64_t *s)
     *s ^= *s << 17;
     return *s;
 }
-static double rng_uniform(uint64_t *s) { return (double)(rng_next(s) >> 11) * 0x1.0p-53; }
+static double rng_uniform(uint64_t *s)
+{
+    return (double)(rng_next(s) >> 11) * 0x1.0p-53;
+}
 
 /* 200 s of host frames with random drive faults (heartbeat, EMCY, fault bit, bus-off, stuck), their
  * clearing 0.1 to 2 s later, RESETs, pauses and hostile input (NaN, 1e12, negative or long dt). At every motion step the
@@ -652,7 +669,7 @@ static void test_random_faults_never_leave_the_limits(void **state)
     const int32_t max_step = (int32_t)ceil(VMAX_MPS * STEP_S * CPM) + 1; /* counts per SYNC, +1 rounding */
     /* following_error_max_m (0.02 m) plus the three steps between a target and the actual that answers it */
     const int32_t max_lead = (int32_t)(0.02 * CPM) + 3 * max_step;
-    int32_t worst_step = 0, worst_free_step = 0; /* largest SYNC step of any drive; of one not just freed */
+    int32_t worst_step = 0, worst_free_step = 0;      /* largest SYNC step of any drive; of one not just freed */
     int freed_at[6] = {-10, -10, -10, -10, -10, -10}; /* the frame a stuck drive was last freed */
     unsigned states_seen = 0, events = 0;
     unsigned steps_in[8] = {0};
@@ -677,11 +694,21 @@ static void test_random_faults_never_leave_the_limits(void **state)
             const int i = (int)(rng_next(&rng) % 6);
             const int kind = (int)(rng_next(&rng) % 5);
             switch (kind) {
-            case 0: gc_fakedrives_stop_heartbeat(&f->fd, i); break;
-            case 1: gc_fakedrives_emcy(&f->fd, i, 0x2310); break;
-            case 2: gc_fakedrives_fault(&f->fd, i, 0x7121); break;
-            case 3: gc_fakedrives_stuck(&f->fd, i, 1); break;
-            default: gc_fakedrives_busoff(&f->fd); break;
+            case 0:
+                gc_fakedrives_stop_heartbeat(&f->fd, i);
+                break;
+            case 1:
+                gc_fakedrives_emcy(&f->fd, i, 0x2310);
+                break;
+            case 2:
+                gc_fakedrives_fault(&f->fd, i, 0x7121);
+                break;
+            case 3:
+                gc_fakedrives_stuck(&f->fd, i, 1);
+                break;
+            default:
+                gc_fakedrives_busoff(&f->fd);
+                break;
             }
             if (clear_at[i] < 0) {
                 kind_of[i] = kind;
@@ -705,7 +732,8 @@ static void test_random_faults_never_leave_the_limits(void **state)
             if (pos < lo || pos > hi || tgt < lo || tgt > hi)
                 fail_msg("frame %d: drive %d at %d counts, target %d, outside [%d, %d]", k, i, pos, tgt, lo, hi);
             if (abs(tgt - pos) > max_lead)
-                fail_msg("frame %d: drive %d target %d leads its position %d by more than %d", k, i, tgt, pos, max_lead);
+                fail_msg("frame %d: drive %d target %d leads its position %d by more than %d", k, i, tgt, pos,
+                         max_lead);
             if (dt == STEP_S) { /* one SYNC this frame */
                 /* the target moves at most v_max x period, or is set to where the drive is (a hold) */
                 const int32_t dtg = abs(tgt - prev_tgt[i]);

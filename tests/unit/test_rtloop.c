@@ -45,7 +45,7 @@ static void test_rate_and_stop(void **state)
     const long after = atomic_load(&c.n);
     nanosleep(&half, NULL);
     assert_int_equal(atomic_load(&c.n), after); /* stopped */
-    gc_rtloop_stop(&l);                          /* idempotent */
+    gc_rtloop_stop(&l);                         /* idempotent */
 }
 
 /* A cycle whose work takes 1 ms of the 2 ms period: on absolute deadlines the thread still runs 500
@@ -91,7 +91,8 @@ static void test_absolute_deadlines(void **state)
     nanosleep(&half, NULL);
     gc_rtloop_stop(&l);
     print_message("0.5 s at 500 Hz with 1 ms of work a cycle: %ld cycles (250 expected), %ld stamps one period "
-                  "after the last\n", w.n, w.exact);
+                  "after the last\n",
+                  w.n, w.exact);
     assert_true(w.n >= 100 && w.n <= 260); /* never more than the period allows */
     assert_true(w.exact >= w.n / 4);
 }

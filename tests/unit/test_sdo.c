@@ -476,7 +476,7 @@ static void test_interp_period(void **state)
         uint32_t us;
         uint8_t m;
         int8_t e;
-    } c[] = {{2000, 2, -3}, {1000, 1, -3}, {4000, 4, -3}, {250, 25, -5}, {2500, 25, -4},
+    } c[] = {{2000, 2, -3}, {1000, 1, -3},   {4000, 4, -3},     {250, 25, -5},  {2500, 25, -4},
              {1, 1, -6},    {1000000, 1, 0}, {255000, 255, -3}, {100000, 1, -1}};
     for (size_t i = 0; i < sizeof c / sizeof c[0]; i++) {
         assert_int_equal(gc_co_interp_period(c[i].us, &m, &e), 0);
@@ -491,10 +491,10 @@ static void test_interp_period(void **state)
 static void check_startup_log(const sim_drive *d, int with_1006, uint16_t hb_ms)
 {
     const sdo_log want[] = {
-        {0x2F, 0x6060, 0, 8},       {0x2F, 0x60C2, 1, 2},    {0x2F, 0x60C2, 2, 0xFD}, {0x23, 0x1006, 0, 2000},
-        {0x2B, 0x1017, 0, hb_ms},   {0x40, 0x1600, 0, 0},    {0x40, 0x1600, 1, 0},    {0x40, 0x1600, 2, 0},
-        {0x40, 0x1400, 1, 0},       {0x40, 0x1400, 2, 0},    {0x40, 0x1A00, 0, 0},    {0x40, 0x1A00, 1, 0},
-        {0x40, 0x1A00, 2, 0},       {0x40, 0x1800, 1, 0},    {0x40, 0x1800, 2, 0},
+        {0x2F, 0x6060, 0, 8},     {0x2F, 0x60C2, 1, 2}, {0x2F, 0x60C2, 2, 0xFD}, {0x23, 0x1006, 0, 2000},
+        {0x2B, 0x1017, 0, hb_ms}, {0x40, 0x1600, 0, 0}, {0x40, 0x1600, 1, 0},    {0x40, 0x1600, 2, 0},
+        {0x40, 0x1400, 1, 0},     {0x40, 0x1400, 2, 0}, {0x40, 0x1A00, 0, 0},    {0x40, 0x1A00, 1, 0},
+        {0x40, 0x1A00, 2, 0},     {0x40, 0x1800, 1, 0}, {0x40, 0x1800, 2, 0},
     };
     int k = 0;
     for (size_t i = 0; i < sizeof want / sizeof want[0]; i++) {

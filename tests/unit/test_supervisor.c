@@ -20,8 +20,8 @@
 #define DT_S (1.0 / 500.0)
 static const gc_limiter_params LIM = {1.727, 2.134, 0.6, 8.0};
 #define NEUTRAL_M 1.9305
-#define PARK_M 1.737 /* 10 mm above the bottom of the stroke */
-#define RAMP_MPS 0.1
+#define PARK_M    1.737 /* 10 mm above the bottom of the stroke */
+#define RAMP_MPS  0.1
 
 typedef struct rig {
     gc_supervisor sup;
@@ -35,8 +35,8 @@ typedef struct rig {
 static void rig_init(rig *r, int with_drives)
 {
     memset(r, 0, sizeof *r);
-    gc_supervisor_params p = {.with_drives = with_drives, .ramp_speed_mps = RAMP_MPS, .watchdog_s = 0.2,
-                              .settle_m = 1e-6};
+    gc_supervisor_params p = {
+        .with_drives = with_drives, .ramp_speed_mps = RAMP_MPS, .watchdog_s = 0.2, .settle_m = 1e-6};
     for (int i = 0; i < GC_LEGS; i++) {
         p.park_legs_m[i] = PARK_M;
         p.neutral_legs_m[i] = NEUTRAL_M;
@@ -56,8 +56,9 @@ static void rig_step(rig *r)
     gc_supervisor_step(&r->sup, &r->in, &r->out);
     double target[GC_LEGS];
     for (int i = 0; i < GC_LEGS; i++) /* the chain's legs: neutral plus a slow 2 cm motion */
-        target[i] = r->out.run_chain ? NEUTRAL_M + 0.02 * (1.0 - cos(1.0 * r->t_s)) :
-                    r->out.target_legs_m ? r->out.target_legs_m[i] : r->legs[i];
+        target[i] = r->out.run_chain       ? NEUTRAL_M + 0.02 * (1.0 - cos(1.0 * r->t_s))
+                    : r->out.target_legs_m ? r->out.target_legs_m[i]
+                                           : r->legs[i];
     gc_limiter_set_speed_cap(&r->lim, r->out.speed_cap_mps);
     double L[GC_LEGS];
     gc_limiter_step(&r->lim, target, L);
@@ -192,7 +193,7 @@ static void test_speed_cap_lifted_when_active(void **state)
         peak_mps = fmax(peak_mps, fabs(r.lim.v_mps[0]));
     }
     assert_true(peak_mps >= LIM.speed_max_mps * (1.0 - 1e-5)); /* the limiter keeps 1 ppm below the limit */
-    assert_true(fabs(L[0] - target[0]) <= 1e-9);                /* and it got there */
+    assert_true(fabs(L[0] - target[0]) <= 1e-9);               /* and it got there */
 }
 
 /* Host silence beyond the watchdog parks (PARKED, not FAULT); shutdown parks too. */
@@ -279,15 +280,14 @@ static void test_idle_leg_does_not_hold_up_the_park(void **state)
     assert_int_equal(r.out.state, GUSTCUE_STATE_PARKING);
 }
 
-
 /* ---- gc_supervisor_step_drives: on the bus's status ---------------------------------------------- */
 
-#define SW_ENABLED 0x0027u  /* statusword: Operation enabled */
-#define SW_DISABLED 0x0040u /* switch on disabled */
-#define SW_FAULT 0x0008u
+#define SW_ENABLED   0x0027u /* statusword: Operation enabled */
+#define SW_DISABLED  0x0040u /* switch on disabled */
+#define SW_FAULT     0x0008u
 #define SW_NOT_READY 0x0000u
-#define BOUND_S 0.1         /* the bus's start-up bound: CONNECTING may last 0.1 + 1 s */
-#define LEG(i) GUSTCUE_FAULT_LEG(i)
+#define BOUND_S      0.1 /* the bus's start-up bound: CONNECTING may last 0.1 + 1 s */
+#define LEG(i)       GUSTCUE_FAULT_LEG(i)
 
 typedef struct drv {
     gc_supervisor sup;
@@ -301,8 +301,12 @@ typedef struct drv {
 static void drv_init(drv *d)
 {
     memset(d, 0, sizeof *d);
-    gc_supervisor_params p = {.with_drives = 1, .ramp_speed_mps = RAMP_MPS, .watchdog_s = 0.2, .settle_m = 1e-6,
-                              .step_s = DT_S, .startup_bound_s = BOUND_S};
+    gc_supervisor_params p = {.with_drives = 1,
+                              .ramp_speed_mps = RAMP_MPS,
+                              .watchdog_s = 0.2,
+                              .settle_m = 1e-6,
+                              .step_s = DT_S,
+                              .startup_bound_s = BOUND_S};
     for (int i = 0; i < GC_LEGS; i++) {
         p.park_legs_m[i] = PARK_M;
         p.neutral_legs_m[i] = NEUTRAL_M;
@@ -631,7 +635,7 @@ static void test_drives_idle_enable_at_rest(void **state)
     d.bus.statusword[3] = SW_DISABLED;
     d.bus.statusword[4] = SW_DISABLED;
     assert_false(gc_supervisor_at_rest(&d.sup, &d.bus)); /* drive 5 still enabled */
-    d.bus.have_actual = 0x1Fu;                            /* ... but it does not report */
+    d.bus.have_actual = 0x1Fu;                           /* ... but it does not report */
     assert_true(gc_supervisor_at_rest(&d.sup, &d.bus));
     d.bus.have_actual = 0x3Fu;
     d.bus.statusword[5] = SW_DISABLED;

@@ -45,7 +45,7 @@ static const gc_box_dims AIRCRAFT = {{8192, 32, 32}, {5.0, 5.0, 5.0}};
 
 /* Exact expectation and variance of the per-box statistics, from the coefficients. */
 typedef struct expect {
-    double var[3], var_var[3];                  /* mean square per component and its variance */
+    double var[3], var_var[3];                     /* mean square per component and its variance */
     double band[3][N_BANDS], band_var[3][N_BANDS]; /* lateral-average one-sided band power */
     double corr[3][N_LAGS], corr_var[3][N_LAGS];   /* correlation at lag r along x */
 } expect;
@@ -153,8 +153,8 @@ static int check(const char *what, int c, double meas, double mean, double var, 
     const double sd = sqrt(var / n), dev = (meas - mean) / sd;
     if (fabs(dev) <= 4.0)
         return 0;
-    print_error("%s (component %d): ensemble %.6g, expected %.6g, sigma of the mean %.3g: %.1f sigma\n", what, c,
-                meas, mean, sd, dev);
+    print_error("%s (component %d): ensemble %.6g, expected %.6g, sigma of the mean %.3g: %.1f sigma\n", what, c, meas,
+                mean, sd, dev);
     return 1;
 }
 
@@ -392,10 +392,8 @@ static void test_generate_cancelled(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_ensemble_statistics),
-        cmocka_unit_test(test_deterministic),
-        cmocka_unit_test(test_life_cycle_and_cache),
-        cmocka_unit_test(test_destroy_while_pending),
+        cmocka_unit_test(test_ensemble_statistics),  cmocka_unit_test(test_deterministic),
+        cmocka_unit_test(test_life_cycle_and_cache), cmocka_unit_test(test_destroy_while_pending),
         cmocka_unit_test(test_generate_cancelled),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

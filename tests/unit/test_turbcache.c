@@ -25,17 +25,17 @@
 #include "turb/gc_turbcache.h"
 
 /* The documented file layout (gc_turbcache.c). */
-#define HDR 96
-#define OFF_VERSION 8
-#define OFF_BOM 12
-#define OFF_KEY 16
-#define OFF_SIZE 80
+#define HDR          96
+#define OFF_VERSION  8
+#define OFF_BOM      12
+#define OFF_KEY      16
+#define OFF_SIZE     80
 #define OFF_CHECKSUM 88
 
 /* The small test box: 16 x 8 x 6 at 5 m. */
-#define N0 16
-#define N1 8
-#define N2 6
+#define N0         16
+#define N1         8
+#define N2         6
 #define DATA_BYTES (3 * N0 * N1 * N2 * 4)
 
 typedef struct fixture {
@@ -201,7 +201,10 @@ static uint64_t ref_fnv1a(const unsigned char *p, size_t n)
 }
 
 /* The documented checksum, one word at a time. */
-static uint64_t rotl(uint64_t x, int r) { return (x << r) | (x >> (64 - r)); }
+static uint64_t rotl(uint64_t x, int r)
+{
+    return (x << r) | (x >> (64 - r));
+}
 
 static uint64_t ref_checksum(const unsigned char *p, size_t bytes)
 {
@@ -230,8 +233,8 @@ static uint64_t get_le(const unsigned char *p, int n)
 }
 
 /* Writes bytes to dir/name and loads it with the fixture's key; returns the load's result. */
-static int load_bytes(fixture *fx, const char *name, const unsigned char *buf, size_t len, char *path,
-                      size_t path_len, char *err, size_t err_len)
+static int load_bytes(fixture *fx, const char *name, const unsigned char *buf, size_t len, char *path, size_t path_len,
+                      char *err, size_t err_len)
 {
     gc_turbbox b;
     char e[256];
@@ -425,20 +428,48 @@ static void test_path_stable_and_distinct(void **state)
     for (int v = 0; v < 14; v++, n++) {
         gc_turbcache_key k = base_key(0);
         switch (v) {
-        case 0: k.n[0] = 18; break;
-        case 1: k.n[1] = 10; break;
-        case 2: k.n[2] = 8; break;
-        case 3: k.d_m[0] = nextafter(5.0, 6.0); break;
-        case 4: k.d_m[1] = 4.0; break;
-        case 5: k.d_m[2] = 5.5; break;
-        case 6: k.sigma_mps = nextafter(1.5, 0.0); break;
-        case 7: k.L_m = 762.0; break;
-        case 8: k.seed = 43; break;
-        case 9: k.seed = 42 | (1ull << 63); break;
-        case 10: k.generator_version = 2; break;
-        case 11: k.n[0] = N1, k.n[1] = N0; break; /* swapped axes */
-        case 12: k.d_m[0] = 0.0; break;
-        default: k.d_m[0] = -0.0; break; /* the bit pattern counts: -0 is not +0 */
+        case 0:
+            k.n[0] = 18;
+            break;
+        case 1:
+            k.n[1] = 10;
+            break;
+        case 2:
+            k.n[2] = 8;
+            break;
+        case 3:
+            k.d_m[0] = nextafter(5.0, 6.0);
+            break;
+        case 4:
+            k.d_m[1] = 4.0;
+            break;
+        case 5:
+            k.d_m[2] = 5.5;
+            break;
+        case 6:
+            k.sigma_mps = nextafter(1.5, 0.0);
+            break;
+        case 7:
+            k.L_m = 762.0;
+            break;
+        case 8:
+            k.seed = 43;
+            break;
+        case 9:
+            k.seed = 42 | (1ull << 63);
+            break;
+        case 10:
+            k.generator_version = 2;
+            break;
+        case 11:
+            k.n[0] = N1, k.n[1] = N0;
+            break; /* swapped axes */
+        case 12:
+            k.d_m[0] = 0.0;
+            break;
+        default:
+            k.d_m[0] = -0.0;
+            break; /* the bit pattern counts: -0 is not +0 */
         }
         gc_turbcache_path("/var/cache/gustcue", &k, p[n], sizeof p[n]);
         assert_int_equal(strlen(p[n]), strlen(p[0]));
@@ -491,8 +522,9 @@ static void test_load_wrong_magic(void **state)
     assert_int_equal(load_bytes(fx, "magic.bin", g, fx->good_len, path, sizeof path, err, sizeof err), -1);
     assert_msg(err, path, "not a gustcue turbulence cache");
     const char text[] = "[turbulence]\nseed = 42\n";
-    assert_int_equal(load_bytes(fx, "magic.bin", (const unsigned char *)text, sizeof text - 1, path, sizeof path, err,
-                                sizeof err), -1);
+    assert_int_equal(
+        load_bytes(fx, "magic.bin", (const unsigned char *)text, sizeof text - 1, path, sizeof path, err, sizeof err),
+        -1);
     assert_msg(err, path, "not a gustcue turbulence cache");
     free(g);
 }
@@ -539,17 +571,39 @@ static void test_load_other_key(void **state)
         gc_turbcache_key k = base_key(0);
         const char *what = NULL;
         switch (v) {
-        case 0: k.n[0] = 18, what = "grid"; break;
-        case 1: k.n[1] = 10, what = "grid"; break;
-        case 2: k.n[2] = 8, what = "grid"; break;
-        case 3: k.d_m[0] = nextafter(5.0, 6.0), what = "spacing"; break;
-        case 4: k.d_m[1] = 4.0, what = "spacing"; break;
-        case 5: k.d_m[2] = 5.5, what = "spacing"; break;
-        case 6: k.sigma_mps = nextafter(1.5, 0.0), what = "sigma"; break;
-        case 7: k.L_m = 762.0, what = "L "; break;
-        case 8: k.seed = 43, what = "seed 42 in the file, 43 expected"; break;
-        case 9: k.seed = 42 | (1ull << 32), what = "seed"; break;
-        default: k.generator_version = 2, what = "generator version 1 in the file, 2 expected"; break;
+        case 0:
+            k.n[0] = 18, what = "grid";
+            break;
+        case 1:
+            k.n[1] = 10, what = "grid";
+            break;
+        case 2:
+            k.n[2] = 8, what = "grid";
+            break;
+        case 3:
+            k.d_m[0] = nextafter(5.0, 6.0), what = "spacing";
+            break;
+        case 4:
+            k.d_m[1] = 4.0, what = "spacing";
+            break;
+        case 5:
+            k.d_m[2] = 5.5, what = "spacing";
+            break;
+        case 6:
+            k.sigma_mps = nextafter(1.5, 0.0), what = "sigma";
+            break;
+        case 7:
+            k.L_m = 762.0, what = "L ";
+            break;
+        case 8:
+            k.seed = 43, what = "seed 42 in the file, 43 expected";
+            break;
+        case 9:
+            k.seed = 42 | (1ull << 32), what = "seed";
+            break;
+        default:
+            k.generator_version = 2, what = "generator version 1 in the file, 2 expected";
+            break;
         }
         const gc_box_dims dims = key_dims(&k);
         gc_turbbox b;
@@ -578,8 +632,9 @@ static void test_load_truncated(void **state)
     fixture *fx = *state;
     char path[600], err[256];
     const size_t L = fx->good_len;
-    const size_t cuts[] = {0, 1, 7, 8, 12, 16, 50, 79, 80, 88, 95, 96, 97, 100, 96 + DATA_BYTES / 3,
-                           96 + DATA_BYTES / 2, L - 8, L - 4, L - 1};
+    const size_t cuts[] = {
+        0,     1,     7,    8, 12, 16, 50, 79, 80, 88, 95, 96, 97, 100, 96 + DATA_BYTES / 3, 96 + DATA_BYTES / 2,
+        L - 8, L - 4, L - 1};
     for (size_t c = 0; c < sizeof cuts / sizeof cuts[0]; c++) {
         assert_int_equal(load_bytes(fx, "cut.bin", fx->good, cuts[c], path, sizeof path, err, sizeof err), -1);
         assert_msg(err, path, "truncated");
@@ -593,8 +648,8 @@ static void test_load_flipped_bit(void **state)
     unsigned char *g = malloc(fx->good_len);
     assert_non_null(g);
     /* in the data: a checksum mismatch */
-    const size_t pos[] = {0, 1, 3, 4, 7, 8, 100, 1000, 1536, DATA_BYTES / 3, DATA_BYTES / 2, DATA_BYTES - 8,
-                          DATA_BYTES - 1};
+    const size_t pos[] = {
+        0, 1, 3, 4, 7, 8, 100, 1000, 1536, DATA_BYTES / 3, DATA_BYTES / 2, DATA_BYTES - 8, DATA_BYTES - 1};
     for (size_t q = 0; q < sizeof pos / sizeof pos[0]; q++) {
         for (int bit = 0; bit < 8; bit += 3 + (int)(q % 2)) {
             memcpy(g, fx->good, fx->good_len);

@@ -17,12 +17,12 @@
 #include "turb/gc_turbspec.h"
 #include "turb/gc_vk.h"
 
-#define L_M 762.0      /* integral scale at 21,000 ft, m */
-#define SIGMA_MPS 1.0  /* intensity, m/s */
+#define L_M       762.0 /* integral scale at 21,000 ft, m */
+#define SIGMA_MPS 1.0   /* intensity, m/s */
 
-static const gc_box_dims AIRCRAFT_BOX = {{8192, 32, 32}, {5.0, 5.0, 5.0}};    /* 40960 x 160 x 160 m */
+static const gc_box_dims AIRCRAFT_BOX = {{8192, 32, 32}, {5.0, 5.0, 5.0}};   /* 40960 x 160 x 160 m */
 static const gc_box_dims LARGE_BOX = {{1024, 256, 256}, {20.0, 20.0, 20.0}}; /* 20480 x 5120 x 5120 m */
-static const gc_box_dims ANISO_BOX = {{4096, 64, 16}, {5.0, 2.5, 5.0}};       /* 20480 x 160 x 80 m */
+static const gc_box_dims ANISO_BOX = {{4096, 64, 16}, {5.0, 2.5, 5.0}};      /* 20480 x 160 x 80 m */
 
 static double now_s(void)
 {
@@ -31,7 +31,10 @@ static double now_s(void)
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
-static double dk_radpm(const gc_box_dims *b, int axis) { return 2.0 * M_PI / (b->n[axis] * b->d_m[axis]); }
+static double dk_radpm(const gc_box_dims *b, int axis)
+{
+    return 2.0 * M_PI / (b->n[axis] * b->d_m[axis]);
+}
 
 static void mat_mul(const double A[3][3], const double B[3][3], double P[3][3])
 {
@@ -245,8 +248,7 @@ static void test_spectra_1d(void **state)
         const double ew = fabs(fw / gc_vk_spectrum_vw(&vk, k1) - 1.0);
         worst = fmax(worst, fmax(eu, fmax(ev, ew)));
     }
-    print_message("1-D spectra vs 2 * double integral of Phi_ii, k1 = 1e-5..1 rad/m: worst rel. error %.2e\n",
-                  worst);
+    print_message("1-D spectra vs 2 * double integral of Phi_ii, k1 = 1e-5..1 rad/m: worst rel. error %.2e\n", worst);
     /* the REFERENCE's 1e-5 would pass the rounded constant pair (5e-6, gc_vk.c); the exponentially
      * convergent quadrature predicts round-off, measured 3e-14: 1e-12 */
     assert_true(worst < 1e-12);
@@ -276,14 +278,18 @@ static int ref_axis(const ref_rule *rr, double lo, double hi, double w, double *
     double pan[2][2]; /* [end nearer 0, other end] */
     int npan;
     if (lo < 0.0 && hi > 0.0) {
-        pan[0][0] = 0.0; pan[0][1] = hi;
-        pan[1][0] = 0.0; pan[1][1] = lo;
+        pan[0][0] = 0.0;
+        pan[0][1] = hi;
+        pan[1][0] = 0.0;
+        pan[1][1] = lo;
         npan = 2;
     } else if (lo >= 0.0) {
-        pan[0][0] = lo; pan[0][1] = hi;
+        pan[0][0] = lo;
+        pan[0][1] = hi;
         npan = 1;
     } else {
-        pan[0][0] = hi; pan[0][1] = lo;
+        pan[0][0] = hi;
+        pan[0][1] = lo;
         npan = 1;
     }
     for (int p = 0; p < npan; p++) {
@@ -394,7 +400,9 @@ static void test_low_quadrature_converged(void **state)
                     const double e = cell_err(CC, R);
                     if (e > worst) {
                         worst = e;
-                        worst_m[0] = m1; worst_m[1] = m2; worst_m[2] = m3;
+                        worst_m[0] = m1;
+                        worst_m[1] = m2;
+                        worst_m[2] = m3;
                     }
                     /* the reference converged: two much finer rules agree (checked on the cells
                      * containing 0, the hard ones, for small m1) */
@@ -543,11 +551,21 @@ static void test_point_coeff(void **state)
         int m1 = (int)(test_uniform(&s) * 8192) - 4096, m2 = (int)(test_uniform(&s) * 32) - 16;
         int m3 = (int)(test_uniform(&s) * 32) - 16;
         switch (n % 5) {
-        case 1: m3 = 0; break;                                        /* k3 = 0 plane */
-        case 2: m2 = m3 = 0; m1 = m1 >= 0 ? 1536 + m1 % 2560 : -1536 + m1 % 2560; break; /* k1 axis */
-        case 3: m2 = -15; break;                                      /* next to the Nyquist index */
-        case 4: m3 = 15; break;
-        default: break;
+        case 1:
+            m3 = 0;
+            break; /* k3 = 0 plane */
+        case 2:
+            m2 = m3 = 0;
+            m1 = m1 >= 0 ? 1536 + m1 % 2560 : -1536 + m1 % 2560;
+            break; /* k1 axis */
+        case 3:
+            m2 = -15;
+            break; /* next to the Nyquist index */
+        case 4:
+            m3 = 15;
+            break;
+        default:
+            break;
         }
         if (gc_turbspec_is_low(b, m1, m2, m3) || m2 == -16 || m3 == -16)
             continue; /* Nyquist modes: test_hermitian_planes */
@@ -578,8 +596,8 @@ static void test_point_coeff(void **state)
 /* ---------------------------------------------------------------- 4. box variances and spectra */
 
 typedef struct box_stats {
-    double var[3];  /* expected variance of each component, m^2/s^2 */
-    double *F[3];   /* one-sided expected 1-D spectra along k1 at m1 = 0..n1/2, m^3/s^2 per rad/m */
+    double var[3]; /* expected variance of each component, m^2/s^2 */
+    double *F[3];  /* one-sided expected 1-D spectra along k1 at m1 = 0..n1/2, m^3/s^2 per rad/m */
 } box_stats;
 
 /* Diagonal of C C^T summed over the box (octant symmetry: every (C C^T)_ii is even in each index,
@@ -653,8 +671,8 @@ static void test_box_octant_sum(void **state)
 }
 
 /* Worst |F/F_vk - 1| per component for 0 < k1 < k1_max; returns the k1 of the worst ratio in kw. */
-static void spectra_worst(const gc_vk *vk, const gc_box_dims *b, const box_stats *st, double k1_max,
-                          double worst[3], double kw[3])
+static void spectra_worst(const gc_vk *vk, const gc_box_dims *b, const box_stats *st, double k1_max, double worst[3],
+                          double kw[3])
 {
     const double dk1 = dk_radpm(b, 0);
     for (int c = 0; c < 3; c++) {
@@ -743,8 +761,8 @@ static void check_box(const gc_box_dims *b, const char *name)
             }
         }
     }
-    print_message("%s box %dx%dx%d at %g m: variances u %.4f v %.4f w %.4f (sigma^2 = 1; %.2f s for %d modes)\n",
-                  name, b->n[0], b->n[1], b->n[2], b->d_m[0], st.var[0], st.var[1], st.var[2], t1 - t0,
+    print_message("%s box %dx%dx%d at %g m: variances u %.4f v %.4f w %.4f (sigma^2 = 1; %.2f s for %d modes)\n", name,
+                  b->n[0], b->n[1], b->n[2], b->d_m[0], st.var[0], st.var[1], st.var[2], t1 - t0,
                   (b->n[0] / 2 + 1) * (b->n[1] / 2 + 1) * (b->n[2] / 2 + 1));
     for (int c = 0; c < 3; c++) {
         print_message("  %c: worst F_box/F_band - 1 = %+.4f at k1 = %.4g (k1 < K = %.3g rad/m, %d k1 values)\n",
@@ -811,7 +829,8 @@ static void test_box_point_sampling_fails(void **state)
     double worst[3], kw[3];
     spectra_worst(&vk, b, &st, M_PI / 5.0, worst, kw);
     print_message("point sampling, aircraft box: variances u %.4f v %.3f w %.3f; worst F/F_vk - 1: u %+.3g v %+.3g "
-                  "w %+.3g\n", st.var[0], st.var[1], st.var[2], worst[0], worst[1], worst[2]);
+                  "w %+.3g\n",
+                  st.var[0], st.var[1], st.var[2], worst[0], worst[1], worst[2]);
     /* REFERENCE: 0.13 and 85 sigma^2 */
     assert_true(st.var[0] < 0.5);
     assert_true(st.var[1] > 5.0);

@@ -32,7 +32,7 @@
 #include "util/gc_math.h"
 
 #define DT_S (1.0 / 500.0)
-#define G GUSTCUE_G_MPS2
+#define G    GUSTCUE_G_MPS2
 
 /* The shipped plugin.conf set (TU Delft classical washout) with a distinct damping on two filters so a
  * swapped parameter shows. */
@@ -50,8 +50,8 @@ static gc_washout_params params(void)
 
 static gc_augment_params aug_params(void)
 {
-    gc_augment_params a = {.enabled = true, .tf_gain = 65.0, .tf_pole_radps = 10.0, .scale = 0.5,
-                           .hp_z = {1.0, 1.0, 0.2}};
+    gc_augment_params a = {
+        .enabled = true, .tf_gain = 65.0, .tf_pole_radps = 10.0, .scale = 0.5, .hp_z = {1.0, 1.0, 0.2}};
     return a;
 }
 
@@ -108,12 +108,16 @@ static double complex expected(const channel *c, double complex s)
     const double complex lp = p.tilt_lp.wn_radps * p.tilt_lp.wn_radps / den2(s, p.tilt_lp.wn_radps, p.tilt_lp.zeta);
     const double complex tf = a.scale * a.tf_gain / ((s + a.tf_pole_radps) * (s + a.tf_pole_radps));
     switch (c->output) {
-    case OUT_SX: case OUT_SY: case OUT_SZ: {
+    case OUT_SX:
+    case OUT_SY:
+    case OUT_SZ: {
         const gc_hp_params *h = &p.hp_trans[c->output];
         const double complex hp = hp_trans(s, h->wn_radps, h->zeta, h->wb_radps) / (s * s);
         return p.scale[c->input] * hp * (c->output == OUT_SZ ? 1.0 : 1.0 - lp);
     }
-    case OUT_PHI: case OUT_THETA: case OUT_PSI:
+    case OUT_PHI:
+    case OUT_THETA:
+    case OUT_PSI:
         if (c->input == IN_FX)
             return p.scale[0] * lp / G;
         if (c->input == IN_FY)
@@ -133,11 +137,11 @@ static void test_channels_frequency_response(void **state)
 {
     (void)state;
     static const channel ch[] = {
-        {"surge S_x/f_x", IN_FX, OUT_SX, 0.05},   {"sway S_y/f_y", IN_FY, OUT_SY, 0.05},
-        {"heave S_z/f_z", IN_FZ, OUT_SZ, 0.5},    {"roll phi/p", IN_P, OUT_PHI, 0.05},
-        {"pitch theta/q", IN_Q, OUT_THETA, 0.05}, {"yaw psi/r", IN_R, OUT_PSI, 0.05},
+        {"surge S_x/f_x", IN_FX, OUT_SX, 0.05},     {"sway S_y/f_y", IN_FY, OUT_SY, 0.05},
+        {"heave S_z/f_z", IN_FZ, OUT_SZ, 0.5},      {"roll phi/p", IN_P, OUT_PHI, 0.05},
+        {"pitch theta/q", IN_Q, OUT_THETA, 0.05},   {"yaw psi/r", IN_R, OUT_PSI, 0.05},
         {"tilt theta/f_x", IN_FX, OUT_THETA, 0.05}, {"tilt phi/f_y", IN_FY, OUT_PHI, 0.05},
-        {"aug a_G/w_G", IN_WG, OUT_AAUG, 1.0},    {"aug S_I2/w_G", IN_WG, OUT_S2, 1.0},
+        {"aug a_G/w_G", IN_WG, OUT_AAUG, 1.0},      {"aug S_I2/w_G", IN_WG, OUT_S2, 1.0},
     };
     const int n_ch = (int)(sizeof ch / sizeof ch[0]);
     double worst_g[16] = {0}, worst_p[16] = {0};
@@ -359,22 +363,18 @@ static void test_euler_rates_inverse(void **state)
         gc_euler_rates(e, w, got);
         for (int i = 0; i < 3; i++)
             if (!(fabs(got[i] - ed[i]) < 1e-13))
-                fail_msg("attitude (%g, %g, %g) rad: Euler rate %d %.17g, expected %.17g", e[0], e[1], e[2], i,
-                         got[i], ed[i]);
+                fail_msg("attitude (%g, %g, %g) rad: Euler rate %d %.17g, expected %.17g", e[0], e[1], e[2], i, got[i],
+                         ed[i]);
     }
 }
 
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_channels_frequency_response),
-        cmocka_unit_test(test_no_cross_feed),
-        cmocka_unit_test(test_level_flight_is_neutral),
-        cmocka_unit_test(test_heave_step_closed_form),
-        cmocka_unit_test(test_roll_step_closed_form),
-        cmocka_unit_test(test_tilt_rate_limit),
-        cmocka_unit_test(test_euler_rates_inverse),
-        cmocka_unit_test(test_augment_disabled_is_zero),
+        cmocka_unit_test(test_channels_frequency_response), cmocka_unit_test(test_no_cross_feed),
+        cmocka_unit_test(test_level_flight_is_neutral),     cmocka_unit_test(test_heave_step_closed_form),
+        cmocka_unit_test(test_roll_step_closed_form),       cmocka_unit_test(test_tilt_rate_limit),
+        cmocka_unit_test(test_euler_rates_inverse),         cmocka_unit_test(test_augment_disabled_is_zero),
         cmocka_unit_test(test_augment_sign_and_step),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
