@@ -7,9 +7,11 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include <dirent.h>
 #include <errno.h>
 #include <stdio.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "drives/gc_can.h"
 
@@ -171,6 +173,18 @@ static void test_fake_programmed_errors(void **state)
     gc_can_close(&fk.tp); /* the fake has nothing to close */
 }
 
+/* The process's open file descriptors (the entries of /proc/self/fd, less the one reading it). */
+static int open_fds(void)
+{
+    DIR *d = opendir("/proc/self/fd");
+    assert_non_null(d);
+    int n = 0;
+    for (const struct dirent *e; (e = readdir(d));)
+        n += e->d_name[0] != '.';
+    closedir(d);
+    return n - 1;
+}
+
 /* Here the kernel has no AF_CAN (errno 97); where it has, the interface does not exist. Either way
  * the open fails cleanly with a message carrying the errno text, and leaves no descriptor open. */
 static void test_socket_open_fails_with_message(void **state)
@@ -179,9 +193,15 @@ static void test_socket_open_fails_with_message(void **state)
     gc_can_socket s;
     char err[256] = "";
     const uint8_t ids[6] = {1, 2, 3, 4, 5, 6};
+    const int fds_before = open_fds();
+    const int spare = dup(0); /* the counter's positive control: one more descriptor is seen */
+    assert_true(spare >= 0);
+    assert_int_equal(open_fds(), fds_before + 1);
+    close(spare);
     const int rc = gc_can_socket_open(&s, "gc-nonexistent0", ids, 6, err, sizeof err);
     assert_true(rc < 0);
     assert_int_equal(s.fd, -1);
+    assert_int_equal(open_fds(), fds_before);
     assert_true(strlen(err) > 0);
     assert_non_null(strstr(err, "gc-nonexistent0"));
     char want[80];
