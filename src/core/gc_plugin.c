@@ -72,8 +72,8 @@ struct gustcue_plugin {
     gc_limiter limiter;
     legs_stage legs;
     gc_supervisor sup;          /* without drives too (ACTIVE, HOLD while paused) */
-    gustcue_frame_out out;      /* the last motion step's output */
-    gustcue_frame_out host_out; /* host side: the output returned last */
+    gustcue_frame_out out;      /* the last motion step's output; frame mode: after a frame, that frame's */
+    gustcue_frame_out host_out; /* thread mode, host side: the output returned last */
     gc_step_observer observer;
     void *observer_user;
     /* [motion] thread = true: the motion loop runs on its own thread, fed through lock-free hand-offs */
@@ -293,7 +293,7 @@ static uint32_t motion_step(gustcue_plugin *p, const step_ctl *ctl)
     if (so.reset_chain)
         reset_chain(p);
     gc_limiter_set_speed_cap(&p->limiter, so.speed_cap_mps);
-    for (int i = 0; i < GC_LEGS; i++)
+    for (int i = 0; so.idle_legs && i < GC_LEGS; i++)
         if (so.idle_legs >> i & 1u)
             gc_limiter_hold(&p->limiter, i, p->cst.legs_actual_m[i]);
     if (so.run_chain) {
@@ -380,11 +380,11 @@ static int frame_direct(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_f
         if (p->observer)
             p->observer(p->observer_user, &p->out);
     }
-    p->host_out = p->out;
+    /* the frame's output: the last step's, with the frame's faults (one copy, to the host) */
     if (!p->with_can) /* without drives the state is the host's, also in a frame too short for a step */
-        p->host_out.state = ctl.paused ? GUSTCUE_STATE_HOLD : GUSTCUE_STATE_ACTIVE;
-    p->host_out.faults = faults | turb_bits(p);
-    *out = p->host_out;
+        p->out.state = ctl.paused ? GUSTCUE_STATE_HOLD : GUSTCUE_STATE_ACTIVE;
+    p->out.faults = faults | turb_bits(p);
+    *out = p->out;
     return valid ? GUSTCUE_OK : GUSTCUE_ERR_INPUT;
 }
 
@@ -456,7 +456,7 @@ int gc_plugin_frame(gustcue_plugin *p, const gustcue_frame_in *in, gustcue_frame
     }
     if (!in || !out) {
         if (out)
-            *out = p->host_out;
+            *out = p->threaded ? p->host_out : p->out;
         return GUSTCUE_ERR_ARG;
     }
     return p->threaded ? frame_threaded(p, in, out) : frame_direct(p, in, out);
