@@ -22,7 +22,10 @@ VERSION := 0.1.0
 GC_WARN     := -std=c11 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmissing-prototypes
 GC_CPPFLAGS := -Iinclude -Isrc -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE -DGC_VERSION=\"$(VERSION)\" \
                -DGC_SYSCONFDIR=\"$(SYSCONFDIR)\"
-GC_CFLAGS   := $(GC_WARN) -fPIC -fvisibility=hidden
+# -falign-functions=64: every function starts on a cache line, so the real-time path's cost does not move
+# with where the linker happens to place code (the restructuring into block folders moved the bare CAN
+# cycle by 7 % at the same instruction count; bench/compare.sh measures it).
+GC_CFLAGS   := $(GC_WARN) -fPIC -fvisibility=hidden -falign-functions=64
 ifeq ($(SAN),1)
 GC_CFLAGS   += -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 GC_LDFLAGS  := -fsanitize=address,undefined
