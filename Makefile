@@ -53,7 +53,7 @@ BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 PLUGIN := $(BUILD)/gustcue.so
 HOST   := $(BUILD)/gustcue-host
 
-.PHONY: all check check-asan bench demo install uninstall clean deps check-vcan-smoke check-vcan mutants
+.PHONY: all check check-asan bench bench-compare demo install uninstall clean deps check-vcan-smoke check-vcan mutants
 all: $(PLUGIN) $(HOST)
 
 # -MMD: each object (and each program below) depends on exactly the headers it includes (build/**/*.d).
@@ -139,6 +139,12 @@ bench: $(PLUGIN) $(BENCH_BIN)
 	@$(BUILD)/bench/bench_turb 2
 	@$(BUILD)/bench/bench_can plugin.conf
 	@BUILD=$(BUILD) sh bench/peers.sh
+
+# The benchmarks of commit REV beside this tree's, alternating, in one run (bench/compare.sh).
+ROUNDS ?= 3
+bench-compare:
+	@test -n "$(REV)" || { echo "make bench-compare REV=<commit> [ROUNDS=3]"; exit 2; }
+	@BUILD=$(BUILD) sh bench/compare.sh $(REV) $(ROUNDS)
 
 # The demo flight: level flight through host-side turbulence with a pilot pull-up in the middle,
 # once with augmentation and once without; prints what the platform did.
