@@ -27,7 +27,7 @@ case ${1:-} in
         exit 0
         ;;
     --version)
-        echo "gustcue demo $(sed -n 's/^VERSION := //p' "$(dirname "$0")/../Makefile")"
+        echo "gustcue demo $(sed -n '/^[^#]/p' "$(dirname "$0")/../VERSION")"
         exit 0
         ;;
     -*)

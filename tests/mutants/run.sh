@@ -17,7 +17,7 @@ ALL=${MUTANT_ALL:-0}
 ROOT=$(pwd)
 SCRATCH=$ROOT/$BUILD/mutants/tree
 LOGS=$ROOT/$BUILD/mutants/logs
-TREE="Makefile src include tests plugin.conf data"
+TREE="Makefile VERSION src include tests plugin.conf data"
 
 [ $# -gt 0 ] || set -- tests/mutants/*.mut
 mkdir -p "$SCRATCH" "$LOGS"
