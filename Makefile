@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: GPL-2.0-or-later
 # gustcue build. Honours CC, CFLAGS, CPPFLAGS, LDFLAGS (appended to, never replaced), DESTDIR, PREFIX,
-# SYSCONFDIR, LIBDIR, DATADIR, MANDIR and -j. Targets: all xplane check check-asan bench demo omct install
-# uninstall install-xplane clean deps mutants man fuzz.
+# SYSCONFDIR, LIBDIR, DATADIR, MANDIR, XPLANEDIR, PKGCONFIGDIR, CACHEDIR, PYTHON_TOOLS and -j. Targets: all
+# xplane check check-asan bench demo omct install uninstall install-xplane clean deps deb mutants man fuzz.
 
 CC         ?= cc
 CFLAGS     ?= -O2 -g
@@ -17,6 +17,12 @@ MANDIR     ?= $(DATADIR)/man
 # programs' import path; the launchers in BINDIR run INSTALL_PYTHON (Debian's, with python3-can,
 # python3-numpy, python3-scipy, python3-matplotlib from apt) and put PYTOOLSDIR first on its path.
 PYTOOLSDIR ?= $(DATADIR)/gustcue/python
+# The X-Plane plugin's folder (lin_x64/gustcue.xpl), linked into an X-Plane installation by
+# gustcue-xplane-link; the pkg-config file; the turbulence cache the installed plugin.conf names (empty: none,
+# the conf's default; the Debian package sets /var/cache/gustcue).
+XPLANEDIR  ?= $(PREFIX)/lib/gustcue/xplane
+PKGCONFIGDIR ?= $(LIBDIR)/pkgconfig
+CACHEDIR   ?=
 INSTALL_PYTHON ?= /usr/bin/python3
 PY_TOOLS   := gustcue-canlog gustcue-drives gustcue-canopen-check gustcue-fit gustcue-jsbsim gustcue-report
 MAN_PAGES  := $(sort $(wildcard man/*.1))
@@ -28,7 +34,11 @@ PYTHON     ?= python3
 BUILD ?= build
 SAN   ?= 0
 
-VERSION := 0.1.0
+# The version: the file VERSION, its one line that is not a comment (tools/set-version changes it).
+VERSION := $(shell sed -n '/^[^\#]/p' VERSION)
+ifeq ($(VERSION),)
+$(error VERSION: no version line (the file holds one line that is not a comment, e.g. 0.1.0))
+endif
 
 GC_WARN     := -std=c11 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmissing-prototypes
 GC_CPPFLAGS := -Iinclude -Isrc -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE -DGC_VERSION=\"$(VERSION)\" \
@@ -86,9 +96,12 @@ HOST_BIN := $(BUILD)/gustcue-host
 OMCT   := $(BUILD)/gustcue-omct
 PLATFORM := $(BUILD)/gustcue-platform
 
-.PHONY: all xplane install-xplane check check-asan bench bench-compare demo omct install uninstall clean deps check-vcan-smoke check-vcan mutants man
+.PHONY: all xplane install-xplane install-files deb check check-asan bench bench-compare demo omct install uninstall clean deps check-vcan-smoke check-vcan mutants man
 all: $(PLUGIN) $(HOST_BIN) $(OMCT) $(PLATFORM) $(XPL)
 xplane: $(XPL)
+
+# The programs that print the version are rebuilt when it changes.
+$(BUILD)/obj/gustcue.o $(BUILD)/host/gustcue_host.o $(BUILD)/obj/platform/main-omct.o $(BUILD)/obj/platform/main-platform.o: VERSION
 
 # -MMD: each object (and each program below) depends on exactly the headers it includes (build/**/*.d).
 DEPFLAGS := -MMD -MP
@@ -227,29 +240,60 @@ omct: $(OMCT)
 	$(OMCT) --conf plugin.conf --loop closed --platform data/platform-large.ini --out $(BUILD)/omct/omct.csv
 	/usr/bin/python3 tools/omct_plot.py $(BUILD)/omct/omct.csv $(BUILD)/omct/omct.png
 
-install: $(PLUGIN) $(HOST_BIN) $(OMCT) $(PLATFORM)
+# What make install writes besides copies: plugin.conf as installed (its aircraft file in DATADIR, its
+# turbulence cache in CACHEDIR) and the pkg-config file, made from this invocation's directories.
+INST := $(BUILD)/install
+install-files: $(XPL)
+	@mkdir -p $(INST)
+	@# aircraft = data/... is relative to the conf's folder in the tree; installed it names DATADIR's copy.
+	sed -e 's|^aircraft = data/|aircraft = $(DATADIR)/gustcue/data/|' \
+	    $(if $(CACHEDIR),-e 's|^cache_dir = none$$|cache_dir = $(CACHEDIR)|') plugin.conf >$(INST)/plugin.conf
+	grep -q '^aircraft = $(DATADIR)/gustcue/data/' $(INST)/plugin.conf || \
+	    { echo "install: plugin.conf has no 'aircraft = data/...' line to point at DATADIR"; exit 1; }
+	$(if $(CACHEDIR),grep -q '^cache_dir = $(CACHEDIR)$$' $(INST)/plugin.conf || \
+	    { echo "install: plugin.conf has no 'cache_dir = none' line for CACHEDIR"; exit 1; })
+	printf '%s\n' '# SPDX-License-Identifier: GPL-2.0-or-later' \
+	    '# gustcue: the host ABI (include/gustcue/gustcue.h). The plugin is dlopen()ed, not linked:' \
+	    '# no library to link; its path is the variable plugin, its configuration sysconfdir/gustcue/plugin.conf.' \
+	    'prefix=$(PREFIX)' 'includedir=$(INCLUDEDIR)' 'libdir=$(LIBDIR)' 'plugindir=$${libdir}/gustcue' \
+	    'plugin=$${plugindir}/gustcue.so' 'sysconfdir=$(SYSCONFDIR)' 'datadir=$(DATADIR)/gustcue' '' \
+	    'Name: gustcue' 'Description: host ABI of the gustcue motion-cueing plugin (dlopen, no library)' \
+	    'Version: $(VERSION)' 'Cflags: -I$${includedir}' >$(INST)/gustcue.pc
+	sed -e 's|@XPLANEDIR@|$(XPLANEDIR)|g' -e 's|@VERSION@|$(VERSION)|g' tools/gustcue-xplane-link >$(INST)/gustcue-xplane-link
+
+# PYTHON_TOOLS=0 leaves out the Python tools (their package and launchers; the man pages stay): the Debian
+# package installs them with pybuild (debian/rules).
+PYTHON_TOOLS ?= 1
+# A recorded CAN log and its conf to try the tools on (data/examples/README.md).
+EXAMPLES := $(sort $(wildcard data/examples/*))
+install: $(PLUGIN) $(HOST_BIN) $(OMCT) $(PLATFORM) $(XPL) install-files
 	$(INSTALL) -d $(DESTDIR)$(LIBDIR)/gustcue $(DESTDIR)$(BINDIR) $(DESTDIR)$(SYSCONFDIR)/gustcue \
-	    $(DESTDIR)$(INCLUDEDIR)/gustcue $(DESTDIR)$(MANDIR)/man1 $(DESTDIR)$(PYTOOLSDIR)/gustcue_tools \
-	    $(DESTDIR)$(DATADIR)/gustcue
+	    $(DESTDIR)$(INCLUDEDIR)/gustcue $(DESTDIR)$(MANDIR)/man1 $(DESTDIR)$(DATADIR)/gustcue/data \
+	    $(DESTDIR)$(PKGCONFIGDIR) $(DESTDIR)$(XPLANEDIR)/lin_x64 $(if $(CACHEDIR),$(DESTDIR)$(CACHEDIR))
 	$(INSTALL) -m 0644 $(PLUGIN) $(DESTDIR)$(LIBDIR)/gustcue/gustcue.so
+	$(INSTALL) -m 0644 $(XPL) $(DESTDIR)$(XPLANEDIR)/lin_x64/gustcue.xpl
 	$(INSTALL) -m 0755 $(HOST_BIN) $(DESTDIR)$(BINDIR)/gustcue-host
 	$(INSTALL) -m 0755 $(OMCT) $(DESTDIR)$(BINDIR)/gustcue-omct
 	$(INSTALL) -m 0755 $(PLATFORM) $(DESTDIR)$(BINDIR)/gustcue-platform
-	$(INSTALL) -d $(DESTDIR)$(SYSCONFDIR)/gustcue/data
-	@# The configuration files are a system's own once installed: one is installed only where none is; one
-	@# that differs from this release's (edited) is kept, ours goes beside it as FILE.new, and install says so
-	@# (as dpkg does with a conffile).
-	@for f in plugin.conf $(wildcard data/*.ini); do \
-	    c=$(DESTDIR)$(SYSCONFDIR)/gustcue/$$f; \
-	    if [ ! -e "$$c" ]; then $(INSTALL) -m 0644 "$$f" "$$c" && echo "install: $$c"; \
-	    elif cmp -s "$$f" "$$c"; then rm -f "$$c.new"; \
-	    else $(INSTALL) -m 0644 "$$f" "$$c.new" && \
-	        echo "install: $$c differs from this release's (edited?): kept; the new one is $$c.new"; fi || exit 1; \
-	done
+	$(INSTALL) -m 0755 $(INST)/gustcue-xplane-link $(DESTDIR)$(BINDIR)/gustcue-xplane-link
+	$(INSTALL) -m 0644 $(wildcard data/*.ini) $(DESTDIR)$(DATADIR)/gustcue/data/
+	$(INSTALL) -d $(DESTDIR)$(DATADIR)/gustcue/examples
+	$(INSTALL) -m 0644 $(EXAMPLES) $(DESTDIR)$(DATADIR)/gustcue/examples/
+	@# plugin.conf is the system's own once installed: it is installed only where none is; one that differs
+	@# from this release's (edited) is kept, ours goes beside it as plugin.conf.new, and install says so (as
+	@# dpkg does with a conffile).
+	@c=$(DESTDIR)$(SYSCONFDIR)/gustcue/plugin.conf; \
+	if [ ! -e "$$c" ]; then $(INSTALL) -m 0644 $(INST)/plugin.conf "$$c" && echo "install: $$c"; \
+	elif cmp -s $(INST)/plugin.conf "$$c"; then rm -f "$$c.new"; \
+	else $(INSTALL) -m 0644 $(INST)/plugin.conf "$$c.new" && \
+	    echo "install: $$c differs from this release's (edited?): kept; the new one is $$c.new"; fi
 	$(INSTALL) -m 0644 include/gustcue/gustcue.h $(DESTDIR)$(INCLUDEDIR)/gustcue/gustcue.h
+	$(INSTALL) -m 0644 $(INST)/gustcue.pc $(DESTDIR)$(PKGCONFIGDIR)/gustcue.pc
 	$(INSTALL) -m 0644 $(MAN_PAGES) $(DESTDIR)$(MANDIR)/man1/
-	$(INSTALL) -m 0644 tools/gustcue_tools/*.py $(DESTDIR)$(PYTOOLSDIR)/gustcue_tools/
 	$(INSTALL) -m 0644 tools/gustcue.dbc $(DESTDIR)$(DATADIR)/gustcue/gustcue.dbc
+ifneq ($(PYTHON_TOOLS),0)
+	$(INSTALL) -d $(DESTDIR)$(PYTOOLSDIR)/gustcue_tools
+	$(INSTALL) -m 0644 tools/gustcue_tools/*.py $(DESTDIR)$(PYTOOLSDIR)/gustcue_tools/
 	@for t in $(PY_TOOLS); do \
 	    m=$$(sed -n 's/^[[:space:]]*from gustcue_tools\.\([a-z_]*\) import main.*/\1/p' tools/$$t | head -n 1); \
 	    test -n "$$m" || { echo "install: tools/$$t: no 'from gustcue_tools.MODULE import main'"; exit 1; }; \
@@ -259,29 +303,32 @@ install: $(PLUGIN) $(HOST_BIN) $(OMCT) $(PLATFORM)
 	        "from gustcue_tools.$$m import main" "sys.exit(main())" >$(DESTDIR)$(BINDIR)/$$t; \
 	    chmod 0755 $(DESTDIR)$(BINDIR)/$$t; \
 	done
+endif
 
 # The X-Plane plugin into an X-Plane installation: make install-xplane XPLANE="/path/to/X-Plane 12" (then put a
-# plugin.conf beside lin_x64/, or use the system one; README, "X-Plane").
+# plugin.conf beside lin_x64/, or use the system one; README, "X-Plane"). An installed copy (make install, the
+# gustcue-xplane package) is linked in with gustcue-xplane-link instead.
 install-xplane: $(XPL)
 	@test -n "$(XPLANE)" || { echo 'make install-xplane XPLANE="/path/to/X-Plane 12"'; exit 2; }
 	$(INSTALL) -d "$(XPLANE)/Resources/plugins/gustcue/lin_x64"
 	$(INSTALL) -m 0755 $(XPL) "$(XPLANE)/Resources/plugins/gustcue/lin_x64/gustcue.xpl"
 
-# Removes what install put there; a configuration file that differs from this release's (edited) stays,
-# and says so.
-uninstall:
+# Removes what install put there; a plugin.conf that differs from this release's (edited) stays, and says so.
+uninstall: install-files
 	rm -f $(DESTDIR)$(LIBDIR)/gustcue/gustcue.so $(DESTDIR)$(BINDIR)/gustcue-host $(DESTDIR)$(BINDIR)/gustcue-omct \
-	    $(DESTDIR)$(BINDIR)/gustcue-platform $(DESTDIR)$(INCLUDEDIR)/gustcue/gustcue.h \
+	    $(DESTDIR)$(BINDIR)/gustcue-platform $(DESTDIR)$(BINDIR)/gustcue-xplane-link \
+	    $(DESTDIR)$(INCLUDEDIR)/gustcue/gustcue.h $(DESTDIR)$(PKGCONFIGDIR)/gustcue.pc \
+	    $(DESTDIR)$(XPLANEDIR)/lin_x64/gustcue.xpl $(addprefix $(DESTDIR)$(DATADIR)/gustcue/data/,$(notdir $(wildcard data/*.ini))) \
 	    $(addprefix $(DESTDIR)$(BINDIR)/,$(PY_TOOLS)) $(addprefix $(DESTDIR)$(MANDIR)/man1/,$(notdir $(MAN_PAGES)))
 	rm -rf $(DESTDIR)$(PYTOOLSDIR)/gustcue_tools
-	rm -f $(DESTDIR)$(DATADIR)/gustcue/gustcue.dbc
-	@for f in plugin.conf $(wildcard data/*.ini); do \
-	    c=$(DESTDIR)$(SYSCONFDIR)/gustcue/$$f; rm -f "$$c.new"; \
-	    if [ -e "$$c" ] && ! cmp -s "$$f" "$$c"; then echo "uninstall: $$c differs from this release's: kept"; \
-	    else rm -f "$$c"; fi; \
-	done
-	@for d in $(DESTDIR)$(PYTOOLSDIR) $(DESTDIR)$(DATADIR)/gustcue $(DESTDIR)$(LIBDIR)/gustcue \
-	    $(DESTDIR)$(SYSCONFDIR)/gustcue/data $(DESTDIR)$(SYSCONFDIR)/gustcue $(DESTDIR)$(INCLUDEDIR)/gustcue; do \
+	rm -f $(DESTDIR)$(DATADIR)/gustcue/gustcue.dbc $(addprefix $(DESTDIR)$(DATADIR)/gustcue/examples/,$(notdir $(EXAMPLES)))
+	@c=$(DESTDIR)$(SYSCONFDIR)/gustcue/plugin.conf; rm -f "$$c.new"; \
+	if [ -e "$$c" ] && ! cmp -s $(INST)/plugin.conf "$$c"; then echo "uninstall: $$c differs from this release's: kept"; \
+	else rm -f "$$c"; fi
+	@for d in $(DESTDIR)$(PYTOOLSDIR) $(DESTDIR)$(DATADIR)/gustcue/data $(DESTDIR)$(DATADIR)/gustcue/examples $(DESTDIR)$(DATADIR)/gustcue \
+	    $(DESTDIR)$(LIBDIR)/gustcue $(DESTDIR)$(XPLANEDIR)/lin_x64 \
+	    $(DESTDIR)$(XPLANEDIR) $(DESTDIR)$(PREFIX)/lib/gustcue $(DESTDIR)$(PKGCONFIGDIR) \
+	    $(DESTDIR)$(SYSCONFDIR)/gustcue $(DESTDIR)$(INCLUDEDIR)/gustcue $(if $(CACHEDIR),$(DESTDIR)$(CACHEDIR)); do \
 	    rmdir "$$d" 2>/dev/null || true; \
 	done
 
@@ -291,6 +338,11 @@ man: $(HOST_BIN) $(OMCT) $(PLATFORM)
 
 deps:
 	sh tools/install-deps
+
+# The Debian packages (debian/, README "Install"): dpkg-buildpackage on a copy of this tree, then lintian and
+# blhc (tools/deb/build.sh); the .debs in $(BUILD)/deb. tools/deb/apt-test.sh installs, upgrades and purges them.
+deb:
+	sh tools/deb/build.sh $(BUILD)/deb
 
 # make fuzz: the libFuzzer targets with clang under ASan + UBSan (fuzz/fuzz.mk, fuzz/README.md; "-": a
 # partial copy of the tree without fuzz/, as make mutants builds, still builds the rest).

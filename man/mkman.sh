@@ -13,7 +13,7 @@ BUILD=${1:-build}
 OUT=${2:-man}
 PY=${GC_MAN_PYTHON:-/usr/bin/python3}
 command -v help2man >/dev/null 2>&1 || { echo "mkman: help2man is not installed (apt-get install help2man)" >&2; exit 2; }
-VERSION=$(sed -n 's/^VERSION := //p' Makefile)
+VERSION=$(sed -n '/^[^#]/p' VERSION)
 # The pages' date: the version's, not the day they were made (help2man reads SOURCE_DATE_EPOCH), so that
 # regenerating an unchanged page gives the same file. 2026-12-22 00:00 UTC for 0.1.0.
 : "${SOURCE_DATE_EPOCH:=1797897600}"
@@ -57,3 +57,4 @@ page gustcue-canopen-check "$PY tools/gustcue-canopen-check" "check gustcue's CA
 page gustcue-fit "$PY tools/gustcue-fit" "describing function a_z/w_G of a flight log and its fits as plugin.conf lines"
 page gustcue-jsbsim "$PY tools/gustcue-jsbsim" "JSBSim's aircraft as the host of the gustcue plugin"
 page gustcue-report "$PY tools/gustcue-report" "the gustcue demo's report: Reid and Nahon's evaluation from a run's CSVs"
+GUSTCUE_XPLANEDIR=XPLANEDIR page gustcue-xplane-link "tools/gustcue-xplane-link" "link gustcue's installed X-Plane plugin into an X-Plane installation"

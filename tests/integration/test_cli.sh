@@ -23,7 +23,7 @@ PLUGIN=$BUILD/gustcue.so
 for f in "$HOST" "$PLUGIN" "$BUILD/gustcue-omct" "$BUILD/gustcue-platform"; do
     [ -f "$f" ] || { notok "$f exists (make first)"; finish; }
 done
-VERSION=$(sed -n 's/^VERSION := //p' Makefile)
+VERSION=$(sed -n '/^[^#]/p' VERSION)
 
 # run CMD...: runs it; $rc, stdout in $T/out, stderr in $T/err.
 run() { "$@" >"$T/out" 2>"$T/err" </dev/null; rc=$?; }
@@ -68,16 +68,20 @@ for t in canlog drives canopen-check fit jsbsim report; do
     help_version "gustcue-$t" "$PY" "tools/gustcue-$t"
 done
 help_version "gustcue demo" sh tools/demo.sh
+help_version gustcue-xplane-link sh tools/gustcue-xplane-link
 pv=$(sed -n 's/^version = "\(.*\)"$/\1/p' tools/pyproject.toml)
 cv=$("$PY" -c 'import sys; sys.path.insert(0, "tools"); from gustcue_tools import cli; print(cli.VERSION)')
-check "one version: Makefile $VERSION, tools/pyproject.toml $pv, gustcue_tools.cli $cv" \
-    '[ "$pv" = "$VERSION" ] && [ "$cv" = "$VERSION" ]'
+# debian/changelog's first entry: "gustcue (VERSION) ..." (a native package: no Debian revision)
+dv=$(sed -n '1s/^gustcue (\([^)]*\)).*/\1/p' debian/changelog)
+av=$("$HOST" --plugin "$PLUGIN" --conf plugin.conf --duration 0.02 2>&1 | sed -n 's/^gustcue-host: plugin \([^ ,]*\), .*/\1/p' | head -n 1)
+check "one version: VERSION $VERSION, tools/pyproject.toml $pv, gustcue_tools.cli $cv, debian/changelog $dv, the plugin's version() $av" \
+    '[ -n "$VERSION" ] && [ "$pv" = "$VERSION" ] && [ "$cv" = "$VERSION" ] && [ "$dv" = "$VERSION" ] && [ "$av" = "$VERSION" ]'
 err_is "gustcue-host --bogus" 2 "unknown option '--bogus'" "$HOST" --bogus
 err_is "demo.sh --bogus" 2 "unknown option '--bogus'" sh tools/demo.sh --bogus
 
 # ---- 2. man pages --------------------------------------------------------------------------------------------
 pages="gustcue-host gustcue-platform gustcue-omct gustcue-canlog gustcue-drives gustcue-canopen-check gustcue-fit
-gustcue-jsbsim gustcue-report"
+gustcue-jsbsim gustcue-report gustcue-xplane-link"
 missing=""
 warn=""
 for p in $pages; do
@@ -86,7 +90,7 @@ for p in $pages; do
     w=$( (groff -ww -z -man "$f" && MANWIDTH=80 man --warnings -l "$f" >/dev/null) 2>&1)
     [ -z "$w" ] || warn="$warn $p: $(echo "$w" | head -n 2)"
 done
-check "a man page for each of the 9 programs (man/*.1)${missing:+; missing:$missing}" '[ -z "$missing" ]'
+check "a man page for each of the 10 programs (man/*.1)${missing:+; missing:$missing}" '[ -z "$missing" ]'
 check "groff -ww -z and man --warnings -l: no warning in any page${warn:+:$warn}" '[ -z "$warn" ]'
 grep -q '^\.SH "COMMAND RECORD"' man/gustcue-canlog.1 && grep -q -- '--sync-period-us' man/gustcue-canlog.1 &&
     ok "gustcue-canlog.1 has its subcommands' options (COMMAND RECORD ... , verify's --sync-period-us)" ||
@@ -271,34 +275,81 @@ check "the printed lines reproduce the chain: a_aug_I_z rms $r2 m/s^2 with them,
     'awk -v x="$r2" -v r="$r1" "BEGIN { exit !(r > 0 && x / r > 0.97 && x / r < 1.03) }"'
 
 # ---- 7. make install / uninstall ---------------------------------------------------------------------------------
+# The inner make gets only the variables given here: not those of a make (dh_auto_test's PREFIX, LIBDIR, ...)
+# above, which reach it through the environment and MAKEFLAGS.
+mk() { env -i PATH="$PATH" HOME="${HOME:-/}" make -s BUILD="$BUILD" "$@"; }
 D=$T/dest
-E=$D/usr/local/etc/gustcue
-make -s BUILD="$BUILD" install DESTDIR="$D" >"$T/inst1" 2>&1
+U=$D/usr/local
+E=$U/etc/gustcue
+mk install DESTDIR="$D" PREFIX=/usr/local >"$T/inst1" 2>&1
 rc1=$?
-check "make install DESTDIR: rc $rc1, plugin.conf installed as is" '[ "$rc1" -eq 0 ] && cmp -s plugin.conf "$E/plugin.conf"'
-nman=$(ls "$D/usr/local/share/man/man1/" 2>/dev/null | grep -c '\.1$')
+# installed, plugin.conf differs from the tree's in its aircraft line only, which names the installed data
+dif=$(diff plugin.conf "$E/plugin.conf" 2>&1 | grep '^[<>]' | tr '\n' ' ')
+check "make install DESTDIR PREFIX=/usr/local: rc $rc1; plugin.conf as the tree's but its aircraft line ($dif)" \
+    '[ "$rc1" -eq 0 ] && [ "$dif" = "< aircraft = data/b747-cruise.ini > aircraft = /usr/local/share/gustcue/data/b747-cruise.ini " ] &&
+     cmp -s data/b747-cruise.ini "$U/share/gustcue/data/b747-cruise.ini"'
+nman=$(ls "$U/share/man/man1/" 2>/dev/null | grep -c '\.1$')
 ntool=0
-for t in canlog drives canopen-check fit jsbsim report; do [ -x "$D/usr/local/bin/gustcue-$t" ] && ntool=$((ntool + 1)); done
+for t in canlog drives canopen-check fit jsbsim report; do [ -x "$U/bin/gustcue-$t" ] && ntool=$((ntool + 1)); done
 check "make install: $nman man pages in share/man/man1, $ntool of 6 Python tools in bin, the package in share/gustcue/python" \
-    '[ "$nman" -eq 9 ] && [ "$ntool" -eq 6 ] && [ -f "$D/usr/local/share/gustcue/python/gustcue_tools/fit.py" ]'
+    '[ "$nman" -eq 10 ] && [ "$ntool" -eq 6 ] && [ -f "$U/share/gustcue/python/gustcue_tools/fit.py" ]'
+pcv=$(PKG_CONFIG_PATH=$U/lib/pkgconfig pkg-config --modversion gustcue 2>&1)
+pcp=$(PKG_CONFIG_PATH=$U/lib/pkgconfig pkg-config --variable=plugin gustcue 2>&1)
+pcc=$(PKG_CONFIG_PATH=$U/lib/pkgconfig pkg-config --cflags gustcue 2>&1 | sed 's/ *$//')
+check "make install: gustcue.pc: version $pcv, plugin $pcp, cflags $pcc; the header and the X-Plane tree installed" \
+    '[ "$pcv" = "$VERSION" ] && [ "$pcp" = /usr/local/lib/gustcue/gustcue.so ] && [ "$pcc" = -I/usr/local/include ] &&
+     [ -f "$D$pcp" ] && cmp -s include/gustcue/gustcue.h "$U/include/gustcue/gustcue.h" &&
+     [ -f "$U/lib/gustcue/xplane/lin_x64/gustcue.xpl" ] && [ -x "$U/bin/gustcue-xplane-link" ]'
 echo "; edited by the site" >>"$E/plugin.conf"
 cp "$E/plugin.conf" "$T/edited.conf"
-make -s BUILD="$BUILD" install DESTDIR="$D" >"$T/inst2" 2>&1
+mk install DESTDIR="$D" PREFIX=/usr/local >"$T/inst2" 2>&1
 rc2=$?
 check "second make install with plugin.conf edited: rc $rc2, the edit kept, this release's as plugin.conf.new" \
-    '[ "$rc2" -eq 0 ] && cmp -s "$T/edited.conf" "$E/plugin.conf" && cmp -s plugin.conf "$E/plugin.conf.new"'
+    '[ "$rc2" -eq 0 ] && cmp -s "$T/edited.conf" "$E/plugin.conf" && cmp -s "$BUILD/install/plugin.conf" "$E/plugin.conf.new"'
 check "... and it says so: $(grep -F 'plugin.conf.new' "$T/inst2" | head -n 1)" \
     'grep -qF "$E/plugin.conf differs from this release'"'"'s (edited?): kept; the new one is $E/plugin.conf.new" "$T/inst2"'
-make -s BUILD="$BUILD" uninstall DESTDIR="$D" >"$T/uninst" 2>&1
+mk uninstall DESTDIR="$D" PREFIX=/usr/local >"$T/uninst" 2>&1
 rc3=$?
 left=$(cd "$D" && find . -type f | sort | tr '\n' ' ')
-check "make uninstall: rc $rc3, only the edited plugin.conf left ($left)" \
-    '[ "$rc3" -eq 0 ] && [ "$left" = "./usr/local/etc/gustcue/plugin.conf " ] && cmp -s "$T/edited.conf" "$E/plugin.conf"'
-# installed with a real PREFIX, the launchers find their package
-make -s BUILD="$BUILD" install PREFIX="$T/p" >"$T/inst3" 2>&1
+dleft=$(cd "$D" && find . -type d -path '*gustcue*' | sort | tr '\n' ' ')
+check "make uninstall: rc $rc3, only the edited plugin.conf left ($left; gustcue's directories: $dleft)" \
+    '[ "$rc3" -eq 0 ] && [ "$left" = "./usr/local/etc/gustcue/plugin.conf " ] && cmp -s "$T/edited.conf" "$E/plugin.conf" &&
+     [ "$dleft" = "./usr/local/etc/gustcue " ]'
+# CACHEDIR: the installed conf names it as its turbulence cache, and install makes it
+mk install DESTDIR="$T/dest2" PREFIX=/usr CACHEDIR=/var/cache/gustcue >"$T/inst4" 2>&1
+rc4=$?
+cl=$(grep '^cache_dir' "$T/dest2/usr/etc/gustcue/plugin.conf" 2>&1)
+check "make install CACHEDIR=/var/cache/gustcue: rc $rc4, the conf says '$cl', the directory made" \
+    '[ "$rc4" -eq 0 ] && [ "$cl" = "cache_dir = /var/cache/gustcue" ] && [ -d "$T/dest2/var/cache/gustcue" ]'
+# installed with a real PREFIX, the launchers find their package, and the installed plugin, conf and data fly
+mk install PREFIX="$T/p" >"$T/inst3" 2>&1
 run "$T/p/bin/gustcue-fit" --version
 v1=$(cat "$T/out")
 run "$T/p/bin/gustcue-canlog" dbc
 check "installed (PREFIX): bin/gustcue-fit --version '$v1', bin/gustcue-canlog dbc = tools/gustcue.dbc" \
     '[ "$v1" = "gustcue-fit $VERSION" ] && [ "$rc" -eq 0 ] && cmp -s "$T/out" tools/gustcue.dbc'
+sed 's/^model = tf$/model = full/' "$T/p/etc/gustcue/plugin.conf" >"$T/full.conf"
+run "$T/p/bin/gustcue-host" --plugin "$T/p/lib/gustcue/gustcue.so" --conf "$T/full.conf" --duration 1 --rate 100 \
+    --aircraft "$T/p/share/gustcue/data/b747-cruise.ini"
+check "installed (PREFIX): gustcue-host flies the installed plugin with the installed conf's aircraft file (model = full): rc $rc" \
+    '[ "$rc" -eq 0 ] && grep -q "^model = full$" "$T/full.conf"'
+
+# ---- 8. gustcue-xplane-link ---------------------------------------------------------------------------------------
+XP=$T/X-Plane
+mkdir -p "$XP/Resources/plugins"
+LN=$T/p/bin/gustcue-xplane-link
+run "$LN" "$XP"
+tgt=$(readlink "$XP/Resources/plugins/gustcue")
+check "gustcue-xplane-link XPLANE: rc $rc, Resources/plugins/gustcue -> $tgt, which holds lin_x64/gustcue.xpl" \
+    '[ "$rc" -eq 0 ] && [ "$tgt" = "$T/p/lib/gustcue/xplane" ] && [ -f "$XP/Resources/plugins/gustcue/lin_x64/gustcue.xpl" ]'
+run "$LN" "$XP"
+check "... again: rc $rc, 'already links'" '[ "$rc" -eq 0 ] && grep -q "already links" "$T/out"'
+run "$LN" --remove "$XP"
+check "... --remove: rc $rc, the link gone" '[ "$rc" -eq 0 ] && [ ! -e "$XP/Resources/plugins/gustcue" ] && [ ! -L "$XP/Resources/plugins/gustcue" ]'
+mkdir "$XP/Resources/plugins/gustcue"
+err_is "gustcue-xplane-link with a gustcue folder there (a copy)" 1 "is not a link to" "$LN" "$XP"
+err_is "gustcue-xplane-link --remove with a gustcue folder there" 1 "left alone" "$LN" --remove "$XP"
+check "... the folder left alone" '[ -d "$XP/Resources/plugins/gustcue" ] && [ ! -L "$XP/Resources/plugins/gustcue" ]'
+err_is "gustcue-xplane-link on a folder without Resources/plugins" 2 "is not an X-Plane installation" "$LN" "$T"
+err_is "gustcue-xplane-link without a folder" 2 "no XPLANE_DIR given" "$LN"
 finish
