@@ -1,7 +1,8 @@
 #!/bin/sh
 # SPDX-License-Identifier: GPL-2.0-or-later
 # Runs every test program given on the command line (cmocka binaries, with TAP output) and every
-# tests/*/test_*.sh script (which print TAP "ok N - name" / "not ok N - name" lines), then prints one
+# tests/*/test_*.sh script (which print TAP "ok N - name" / "not ok N - name" lines), each with its counts
+# and the seconds it took, then prints one
 # closing line, alone and last: "N passed, N failed, N skipped". Exits non-zero when anything failed, a
 # program crashed, or a required suite skipped.
 #
@@ -80,8 +81,10 @@ skip_reasons() {
 
 run_one() {
     name=$1; shift
+    t0=$(date +%s)
     CMOCKA_MESSAGE_OUTPUT=TAP "$@" >"$log" 2>&1
     rc=$?
+    secs=$(($(date +%s) - t0))
     sk=$(grep -cE "$SKIP_RE" "$log")
     p=$(grep -E '^ok([[:blank:]]|$)' "$log" | grep -cvE "$SKIP_RE")
     f=$(grep -E '^not ok([[:blank:]]|$)' "$log" | grep -cvE "$SKIP_RE")
@@ -107,7 +110,7 @@ run_one() {
         reqnotes="$reqnotes  $name is required but skipped:$NL"
         reqnotes="$reqnotes$(printf '%s\n' "$reasons" | sed "s/^/    /")$NL"
     fi
-    printf '%-28s %4d passed, %d failed, %d skipped%s\n' "$name" "$p" "$f" "$sk" "$req"
+    printf '%-28s %4d passed, %d failed, %d skipped%s (%d s)\n' "$name" "$p" "$f" "$sk" "$req" "$secs"
     if [ -n "$reasons" ]; then
         printf '%s\n' "$reasons" | sed 's/^/    SKIP: /'
         [ -n "$req" ] || skipnotes="$skipnotes$(printf '%s\n' "$reasons" | sed "s|^|  $name: |")$NL"

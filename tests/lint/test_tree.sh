@@ -59,12 +59,14 @@ long=$(for f in $(git ls-files 'src/*.c'); do
 done)
 check "no function in src/ over 90 lines" "$long"
 
-nospdx=$(git ls-files src include host tests bench tools fuzz Makefile .ci debian 2>/dev/null | while read -r f; do
+nospdx=$(git ls-files src include host tests bench tools fuzz man data Makefile VERSION plugin.conf .ci debian 2>/dev/null | while read -r f; do
     [ -f "$f" ] || continue
-    case $f in *.png | *.csv | *.bin | fuzz/corpus/* | fuzz/regress/*) continue ;; esac
+    case $f in *.png | *.csv | *.bin | *.gz | fuzz/corpus/* | fuzz/regress/*) continue ;; esac
+    # formats without comments (debian/copyright is the licence statement itself, its "Files: *" covers them)
+    case $f in debian/changelog | debian/source/format | debian/copyright) continue ;; esac
     head -n 3 "$f" | grep -q 'SPDX-License-Identifier: GPL-2.0-or-later' || echo "$f"
 done)
-check "every file under src include host tests bench tools fuzz carries SPDX-License-Identifier: GPL-2.0-or-later" "$nospdx"
+check "every file under src include host tests bench tools fuzz man data debian (and Makefile, VERSION, plugin.conf) carries SPDX-License-Identifier: GPL-2.0-or-later" "$nospdx"
 
 nopurpose=$(for f in $(git ls-files '*.c' '*.h'); do
     # line 2 opens a comment, and it says something by line 3 ("/*" alone, then " * what it is")
