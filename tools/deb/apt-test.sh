@@ -30,6 +30,11 @@ for p in $PKGS; do
         fail "$p is already on this machine ($(dpkg-query -W -f '${Status} ${Version}' "$p")): purge it first"
     fi
 done
+# A make install into the system (or an earlier run's leftovers) would meet the packages' files: dpkg would
+# ask about a conffile it does not own, and the purge check would find files that are not the packages'.
+for d in /etc/gustcue /var/cache/gustcue /usr/share/gustcue /usr/lib/gustcue /usr/lib/*/gustcue; do
+    [ -e "$d" ] && fail "$d exists (a make install into the system? an earlier run?): remove it first"
+done
 mkdir -p "$OUT"
 OUT=$(cd "$OUT" && pwd)
 VERSION=$(sed -n '/^[^#]/p' "$TOP/VERSION")
@@ -61,7 +66,7 @@ index() { # index DEB...: into the repository, then apt-get update of this sourc
 echo "deb [trusted=yes] file:$REPO ./" >"$LIST"
 index "$OUT"/a/*.deb
 # shellcheck disable=SC2086
-apt-get install -y -q $PKGS || fail "apt-get install $PKGS"
+apt-get install -y -q $PKGS </dev/null || fail "apt-get install $PKGS"
 for p in $PKGS; do
     v=$(dpkg-query -W -f '${Version}' "$p")
     [ "$v" = "$VERSION" ] || fail "$p is at $v, want $VERSION"
@@ -94,7 +99,8 @@ if [ "$rc" -eq 77 ]; then
     echo "apt-test: vcan skipped here (exit 77): this kernel has no vcan; again in the VM (Debian's kernel)"
     # the guest mounts this machine's root read-only and runs the script there: the installed files
     rc=0
-    (cd "$TOP" && BUILD="$OUT/vmbuild" GUSTCUE_VCAN_SLOW_STEP=0.005 AUTOPKGTEST_TMP=/tmp \
+    # BUILD: the tree's, whose build/vm holds the kernel and initramfs once make check has made them
+    (cd "$TOP" && BUILD="$TOP/build" GUSTCUE_VCAN_SLOW_STEP=0.005 AUTOPKGTEST_TMP=/tmp \
         sh tests/integration/vm/run-in-vm.sh sh "$TESTS/vcan") >"$OUT/vcan-vm.log" 2>&1 || rc=$?
     grep -E '^vcan: ' "$OUT/vcan-vm.log" || tail -n 30 "$OUT/vcan-vm.log"
     [ "$rc" -eq 0 ] || fail "autopkgtest vcan in the VM exited $rc (log $OUT/vcan-vm.log)"
@@ -122,7 +128,7 @@ GC_DEB_CHECKS=0 DEB_BUILD_OPTIONS="nocheck parallel=$(nproc)" sh "$OUT/up/tools/
     { cat "$OUT/c.out"; fail "the build of $NEW failed"; }
 index "$OUT"/c/*.deb
 # shellcheck disable=SC2086
-apt-get install -y -q $PKGS || fail "apt-get install (upgrade to $NEW)"
+apt-get install -y -q $PKGS </dev/null || fail "apt-get install (upgrade to $NEW)"
 for p in $PKGS; do
     v=$(dpkg-query -W -f '${Version}' "$p")
     [ "$v" = "$NEW" ] || fail "$p is at $v after the upgrade, want $NEW"
@@ -141,7 +147,7 @@ step "5. purge"
 # what the packages had, before they go
 cat "$OUT"/files-*.txt | sort -u >"$OUT/files-all.txt"
 # shellcheck disable=SC2086
-apt-get purge -y -q $PKGS || fail "apt-get purge"
+apt-get purge -y -q $PKGS </dev/null || fail "apt-get purge"
 for p in $PKGS; do
     st=$(dpkg-query -W -f '${db:Status-Abbrev}' "$p" 2>/dev/null || true)
     case $st in "" | "un "*) ;; *) fail "$p still known to dpkg after the purge: '$st'" ;; esac
