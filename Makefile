@@ -176,8 +176,11 @@ $(BUILD)/bench/%: bench/%.c $(LIB_OBJ)
 check: $(PLUGIN) $(HOST_BIN) $(OMCT) $(PLATFORM) $(TEST_BIN) $(XPL) $(XPL_TEST)
 	@BUILD=$(BUILD) PYTHON=$(PYTHON) sh tests/run-tests.sh $(TEST_BIN)
 
+# The sanitized pass leaves out the suites that run no C of ours (the Python tools' and the tree's): the plain
+# pass runs them, and ASan cannot change their result (tests/run-tests.sh, GC_OMIT).
+GC_ASAN_OMIT := can_tools canlog fit tree
 check-asan:
-	$(MAKE) BUILD=build/asan SAN=1 check
+	GC_OMIT="$(GC_ASAN_OMIT)" $(MAKE) BUILD=build/asan SAN=1 check
 
 # Every mutant in tests/mutants/ (see its README) must be killed by the unit tests it names; they are
 # built in a scratch copy under $(BUILD)/mutants. MUTANTS= picks some.

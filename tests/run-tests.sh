@@ -14,6 +14,9 @@
 #   BUILD           the build tree (default build); PYTHON is passed on to the suites.
 #   GC_SUITES       the shell suites to run, by short name (test_jsbsim.sh is "jsbsim") or path,
 #                   separated by spaces (default: every tests/*/test_*.sh).
+#   GC_OMIT         shell suites left out of this pass by design, by short name (make check-asan: the pure
+#                   Python and lint suites, whose result a sanitized C build cannot change); printed, and
+#                   GC_REQUIRE does not ask for them.
 #   GC_REQUIRE      suites that must run: a skip in one of them counts as a failure, and so does one
 #                   that did not run at all. Short names (jsbsim, vcan, can_tools, fit, host; a unit
 #                   test binary test_can is "can") or file names, separated by spaces. CI sets it.
@@ -140,12 +143,19 @@ if [ -n "${GC_SUITES+set}" ]; then
 else
     suites=$(ls tests/*/test_*.sh 2>/dev/null)
 fi
+GC_OMIT=${GC_OMIT:-}
+omitted=""
 for suite in $suites; do
     [ -e "$suite" ] || continue
+    case " $GC_OMIT " in
+    *" $(short "$(basename "$suite")") "*) omitted="$omitted $(basename "$suite")"; continue ;;
+    esac
     run_one "$(basename "$suite")" sh "$suite"
 done
+[ -z "$omitted" ] || echo "omitted in this pass (GC_OMIT):$omitted"
 # A required suite that never ran (not selected, or a misspelt name) cannot pass for one that did.
 for r in $GC_REQUIRE; do
+    case " $GC_OMIT " in *" $r "*) continue ;; esac
     case $ran in
         *" $r "*) ;;
         *)

@@ -21,7 +21,7 @@ OUT=${1:-$TOP/build/deb-apt}
 PKGS="gustcue gustcue-dev gustcue-tools gustcue-testbench gustcue-xplane"
 LIST=/etc/apt/sources.list.d/gustcue-local.list
 export DEBIAN_FRONTEND=noninteractive
-step() { echo; echo "== apt-test: $*"; }
+step() { echo; echo "== apt-test [$(date -u +%T)]: $*"; }
 fail() { echo "apt-test: FAIL: $*"; exit 1; }
 ok() { echo "apt-test: ok: $*"; }
 [ "$(id -u)" -eq 0 ] || fail "run as root (it installs and purges packages)"
@@ -169,4 +169,4 @@ done
 [ -z "$still" ] && ok "nothing of the packages is left (all $(wc -l <"$OUT/files-all.txt") paths checked)" ||
     fail "left after the purge:$still"
 getent group gustcue >/dev/null && ok "the system group gustcue stays (Debian leaves system groups on purge; README.Debian)"
-step "apt-test: PASS (built twice identically, installed, autopkgtests, upgraded keeping the edited conffile, purged)"
+step "PASS (built twice identically, installed, autopkgtests, upgraded keeping the edited conffile, purged)"

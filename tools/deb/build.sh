@@ -13,19 +13,20 @@
 # installs them), lintian and blhc.
 set -eu
 OUT=${1:?usage: build.sh OUTDIR}
-TOP=$(cd "$(dirname "$0")/../.." && pwd)
+TOP=$(cd "$(dirname "$0")/../.." && pwd -P)
 VERSION=$(sed -n '/^[^#]/p' "$TOP/VERSION")
 mkdir -p "$OUT"
 OUT=$(cd "$OUT" && pwd)
 SRC=$OUT/src/gustcue-$VERSION
 rm -rf "$OUT/src" "$OUT"/*.deb "$OUT"/*.ddeb "$OUT"/*.changes "$OUT"/*.buildinfo
 mkdir -p "$SRC"
-if git -C "$TOP" rev-parse --is-inside-work-tree >/dev/null 2>&1; then
+# a git checkout of its own (not a copy inside another checkout's build/, as apt-test.sh's upgrade tree)
+if [ "$(git -C "$TOP" rev-parse --show-toplevel 2>/dev/null)" = "$TOP" ]; then
     # the files git knows and the new ones it does not ignore, as they are in the work tree
     (cd "$TOP" && git ls-files --cached --others --exclude-standard | while IFS= read -r f; do
         [ -e "$f" ] && printf '%s\n' "$f"; done | tar --verbatim-files-from -T - -cf -) | tar -C "$SRC" -xf -
 else
-    (cd "$TOP" && tar --exclude=./build -cf - .) | tar -C "$SRC" -xf -
+    (cd "$TOP" && tar --exclude=./build --exclude=./.git -cf - .) | tar -C "$SRC" -xf -
 fi
 : "${DEB_BUILD_OPTIONS:=parallel=$(nproc 2>/dev/null || echo 1)}"
 export DEB_BUILD_OPTIONS
@@ -48,8 +49,9 @@ ls -l "$OUT"/*.deb
 changes=$(ls "$OUT"/gustcue_*.changes)
 echo "build.sh: lintian --pedantic $(basename "$changes")"
 lintian --pedantic --info --display-experimental --fail-on error,warning "$changes" >"$OUT/lintian.txt" 2>&1 || rc=$?
-cat "$OUT/lintian.txt"
-[ "$rc" -eq 0 ] && echo "build.sh: lintian: no errors, no warnings ($(grep -c . "$OUT/lintian.txt") other tags, above)" ||
+# (lintian's "running with root privileges is not recommended!" is not a tag)
+grep -v '^running with root privileges' "$OUT/lintian.txt" || true
+[ "$rc" -eq 0 ] && echo "build.sh: lintian: no errors, no warnings ($(grep -c '^[EWIPXO]: ' "$OUT/lintian.txt") other tags, above)" ||
     { echo "build.sh: lintian failed (exit $rc)"; exit 1; }
 echo "build.sh: blhc --all build.log"
 blhc --all "$OUT/build.log" >"$OUT/blhc.txt" 2>&1 || rc=$?
