@@ -4,7 +4,8 @@
 # through the ABI for every test and frequency, and on the closed loop (the plugin on the ODE platform's
 # CiA 402 drives): heave, roll and pitch within 5 % in gain and 10 deg in phase of the configured
 # washout's continuous design transfer function at every frequency up to 6.31 rad/s, for the shipped
-# plugin.conf and for a conf with other washout parameters (the tool derives its reference from the conf).
+# plugin.conf and for a conf with other washout parameters (the tool derives its reference from the conf:
+# its whole table on the ABI loop, and the closed loop at 0.631, 2.512 and 6.31 rad/s).
 # The checker is shown to fail on a table with one gain 6 % off and one phase 11 deg off.
 # Under AddressSanitizer (BUILD ending in asan) the closed loop runs two of the frequencies (1 and 6.31
 # rad/s: the sanitizer checks memory, the plain build the numbers), as it is 5x slower there.
@@ -67,16 +68,18 @@ if [ -s "$T/abi.csv" ]; then
 fi
 
 # 3. the closed loop, the shipped conf and one with other washout parameters
-closed() { # TAG NAME CONF
+closed() { # TAG NAME CONF [FREQS]
     tag=$1
     shift
+    fr=${3:-$FREQS}
+    nf=$(echo "$fr" | tr ',' '\n' | grep -c .)
     t0=$(date +%s)
-    if "$OMCT" --conf "$2" --loop closed --platform data/platform-large.ini --dof heave,roll,pitch --freq "$FREQS" \
+    if "$OMCT" --conf "$2" --loop closed --platform data/platform-large.ini --dof heave,roll,pitch --freq "$fr" \
         --out "$T/$tag.csv" --quiet 2>"$T/$tag.err"; then
         out=$(within "$T/$tag.csv")
-        want="checked $((3 * NF)) "
+        want="checked $((3 * nf)) "
         if [ "$(echo "$out" | wc -l)" -eq 1 ] && case $out in "$want"*) true ;; *) false ;; esac; then
-            ok "closed loop on the ODE platform, $1: heave, roll, pitch at $NF frequencies up to 6.31 rad/s within 5 % / 10 deg ($out; $(($(date +%s) - t0)) s)"
+            ok "closed loop on the ODE platform, $1: heave, roll, pitch at $nf frequencies ($fr rad/s) within 5 % / 10 deg ($out; $(($(date +%s) - t0)) s)"
         else
             notok "closed loop, $1: heave, roll, pitch within 5 % / 10 deg" "$out"
         fi
@@ -88,5 +91,18 @@ closed shipped "shipped plugin.conf" plugin.conf
 awk -f tests/integration/vcan/setconf.awk \
     -v set='washout.scale_z=0.3;washout.hp_z=2.0 0.7 0.5;washout.scale_p=0.4;washout.hp_p=1.5 0.8;washout.scale_q=0.8;washout.hp_q=0.5 1.0' \
     plugin.conf >"$T/other.conf"
-closed other "other washout (heave 0.3 and 2.0/0.7/0.5, roll 0.4 and 1.5/0.8, pitch 0.8 and 0.5/1.0)" "$T/other.conf"
+# The other conf: the whole table on the ABI loop (2 s: the tool's reference follows the conf at every
+# frequency), and the closed loop at three frequencies (a sixth of the shipped conf's run time: the platform's
+# following is the shipped run's check; what this one adds is a reference that is not the shipped one).
+OTHER="other washout (heave 0.3 and 2.0/0.7/0.5, roll 0.4 and 1.5/0.8, pitch 0.8 and 0.5/1.0)"
+if "$OMCT" --conf "$T/other.conf" --loop abi --out "$T/other-abi.csv" --quiet 2>"$T/other-abi.err"; then
+    out=$(within "$T/other-abi.csv")
+    case $(echo "$out" | tail -n 1) in "checked 30 "*) [ "$(echo "$out" | wc -l)" -eq 1 ] && good=1 || good= ;; *) good= ;; esac
+    [ -n "$good" ] && ok "abi loop, $OTHER: heave, roll, pitch up to 6.31 rad/s within 5 % / 10 deg ($(echo "$out" | tail -n 1))" ||
+        notok "abi loop, $OTHER: within 5 % / 10 deg" "$out"
+else
+    notok "gustcue-omct --loop abi ran ($OTHER)" "$(tail -n 3 "$T/other-abi.err")"
+fi
+case $BUILD in *asan*) OFREQS=$FREQS ;; *) OFREQS=0.631,2.512,6.31 ;; esac
+closed other "$OTHER" "$T/other.conf" "$OFREQS"
 finish
