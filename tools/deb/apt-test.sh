@@ -14,7 +14,9 @@
 #     upgrades to it with apt-get and requires the edit kept and the plugin reporting the new version;
 #  5. purges every package and requires nothing of theirs left but the system group gustcue (Debian keeps
 #     system groups); removes the file source.
-# Exit 0 only when every step passes; each prints what it checked. OUTDIR default build/deb-apt.
+# Exit 0 only when every step passes; each prints what it checked. OUTDIR default build/deb-apt. The first
+# build runs the build's tests (dh_auto_test) unless DEB_BUILD_OPTIONS says nocheck (CI: its make check has
+# just run those suites, twice).
 set -eu
 TOP=$(cd "$(dirname "$0")/../.." && pwd)
 OUT=${1:-$TOP/build/deb-apt}
